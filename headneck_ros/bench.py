@@ -23,13 +23,22 @@ class BenchResult:
     timed_us_per_step: float = 0.0                  # the timed run itself (rdtsc overhead included)
     tsc_ghz: float = 0.0
     us_per_step_runs: list = field(default_factory=list)   # every repeat; the best is us_per_step
+    post_impact_dt: float | None = None   # the last post_impact_steps of `steps` are this long
+    post_impact_steps: int = 0
+
+    @property
+    def simulated_s(self) -> float:
+        return (self.steps - self.post_impact_steps) * self.dt + self.post_impact_steps * (self.post_impact_dt or 0.0)
 
     def to_dict(self):
         return asdict(self)
 
     def format(self):
-        text = (f"{self.model}: {self.steps} steps of {self.dt:g} s ({self.steps * self.dt:g} s simulated, "
-                f"scenario {self.scenario})\n"
+        steps = f"{self.steps} steps of {self.dt:g} s"
+        if self.post_impact_dt is not None:
+            steps = (f"{self.steps - self.post_impact_steps} steps of {self.dt:g} s then {self.post_impact_steps} "
+                     f"of post_impact_dt {self.post_impact_dt:g} s")
+        text = (f"{self.model}: {steps} ({self.simulated_s:g} s simulated, scenario {self.scenario})\n"
                 f"  {self.us_per_step:.2f} µs per step, real-time factor {self.realtime_factor:.3f} "
                 f"(simulated s per wall s)\n  machine: {self.machine}")
         if len(self.us_per_step_runs) > 1:
@@ -66,10 +75,12 @@ def _timed(advance, *args):
 
 
 def run_benchmark(scenario="frontal", duration=0.02, dt=5e-6, bare=False, phases=True, repeat=3,
-                  damping_implicit=False, fiber_implicit=False) -> BenchResult:
+                  damping_implicit=False, fiber_implicit=False, post_impact_dt=None) -> BenchResult:
     """Time the compiled step over `duration` simulated seconds from the initial equilibrium.
 
     damping_implicit / fiber_implicit: the step options of dynamics.integrator.advance.
+    post_impact_dt: steps of dt until the load is over, then of post_impact_dt, switching as a
+    Simulator run does (simulation.step_schedule); µs per step is then the mean over both.
     The plain run, repeated `repeat` times from the same state (the fastest counts: the others
     were slowed by other processes on this machine), gives µs per step and the real-time factor. With `phases`, the same run
     is repeated with Workspace.timers set: the kernel then reads the CPU time-stamp counter
@@ -84,6 +95,7 @@ def run_benchmark(scenario="frontal", duration=0.02, dt=5e-6, bare=False, phases
     from .dynamics.step import PHASES, REC_WIDTH, Workspace
     from .impact import scenario_load
     from .model import State, load_bare_model, load_model
+    from .simulation import Simulator, step_schedule
 
     if bare:
         model = load_bare_model()
@@ -91,7 +103,6 @@ def run_benchmark(scenario="frontal", duration=0.02, dt=5e-6, bare=False, phases
         load = None
         name = "bare chain (8 bodies, 48 DOF, gravity only)"
     else:
-        from .simulation import Simulator
         sim = Simulator(load_model())
         model, state = sim.model, sim.initial_state.copy()
         load = scenario_load(scenario)
@@ -100,23 +111,37 @@ def run_benchmark(scenario="frontal", duration=0.02, dt=5e-6, bare=False, phases
                                ("implicit fibres", fiber_implicit)) if on]
     if options:
         name += ", " + ", ".join(options)
-    n = max(1, int(round(duration / dt)))
+    ratio, switch = step_schedule(load, dt, post_impact_dt)
+    ticks = max(1, int(round(duration / dt)))   # in steps of dt
+    n_fine = min(ticks, switch) if ratio > 1 else ticks
+    n_post = -(-(ticks - n_fine) // ratio)   # rounded up: at least `duration` simulated
+    n = n_fine + n_post
+    segments = [(k, h) for k, h in ((n_fine, dt), (n_post, post_impact_dt)) if k]
     record = np.empty((n, REC_WIDTH))
     ws = Workspace(model)
     advance(model, state.copy(), 10, dt, load, ws)   # compilation (or cache load) happens here
-    walls = [_timed(advance, model, state.copy(), n, dt, load, ws, record)[0] for _ in range(max(1, repeat))]
+
+    def run(s):
+        row = 0
+        for k, h in segments:
+            advance(model, s, k, h, load, ws, record[row:row + k])
+            row += k
+
+    walls = [_timed(run, state.copy())[0] for _ in range(max(1, repeat))]
     wall = min(walls)
-    result = BenchResult(name, scenario if load is not None else "none", dt, n, wall, wall / n * 1e6,
-                         n * dt / wall, machine_description(), us_per_step_runs=[w / n * 1e6 for w in walls])
+    result = BenchResult(name, scenario if load is not None else "none", dt, n, wall, wall / n * 1e6, 0.0,
+                         machine_description(), us_per_step_runs=[w / n * 1e6 for w in walls],
+                         post_impact_dt=float(post_impact_dt) if ratio > 1 else None, post_impact_steps=n_post)
+    result.realtime_factor = result.simulated_s / wall
     if phases:
         best = None
         for _ in range(max(1, repeat)):
             ws.timers = np.zeros(len(PHASES), dtype=np.int64)
-            timed_wall, ticks = _timed(advance, model, state.copy(), n, dt, load, ws, record)
+            timed_wall, cycles = _timed(run, state.copy())
             if best is None or timed_wall < best[0]:
-                best = timed_wall, ticks, ws.timers
-        timed_wall, ticks, ws.timers = best
-        ns_per_tick = timed_wall * 1e9 / ticks if ticks > 0 else 0.0
+                best = timed_wall, cycles, ws.timers
+        timed_wall, cycles, ws.timers = best
+        ns_per_tick = timed_wall * 1e9 / cycles if cycles > 0 else 0.0
         result.phases_us = {p: float(k) * ns_per_tick / n / 1e3 for p, k in zip(PHASES, ws.timers)}
         result.timed_us_per_step = timed_wall / n * 1e6
         result.tsc_ghz = 1.0 / ns_per_tick if ns_per_tick else 0.0

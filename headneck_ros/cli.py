@@ -55,7 +55,7 @@ def cmd_bench(args) -> int:
     from .bench import run_benchmark
     result = run_benchmark(scenario=args.scenario, duration=args.duration, dt=args.dt, bare=args.bare,
                            repeat=args.repeat, damping_implicit=args.damping_implicit,
-                           fiber_implicit=args.fiber_implicit)
+                           fiber_implicit=args.fiber_implicit, post_impact_dt=args.post_impact_dt)
     print(result.format())
     if args.json:
         with open(args.json, "w") as handle:
@@ -91,16 +91,20 @@ def cmd_simulate(args) -> int:
     t_eq = time.perf_counter() - t0
     t0 = time.perf_counter()
     run = sim.simulate(load, args.duration, args.dt, progress=_progress_bar(),
-                       damping_implicit=not args.explicit_damping)
+                       damping_implicit=not args.explicit_damping, post_impact_dt=args.post_impact_dt)
     wall = time.perf_counter() - t0
     report = run.injury_report(cfc_accel=args.cfc_accel, cfc_omega=args.cfc_omega)
+    steps = f"{run.steps} steps of {args.dt:g} s"
+    if run.post_impact_dt is not None:
+        steps += f", {run.post_impact_dt:g} s from t = {run.switch_time:g} s"
     title = (f"{args.scenario} impact, peak {load.peak_force() / 1e3:.3g} kN, {args.duration} s simulated "
-             f"in {wall:.1f} s wall ({run.steps} steps of {args.dt:g} s)")
+             f"in {wall:.1f} s wall ({steps})")
     print(format_report_table(report, title=title))
     if args.json:
         data = dict(scenario=args.scenario, duration=args.duration, dt=args.dt, steps=run.steps,
                     wall_time_s=wall, equilibrium_time_s=t_eq, co_contraction=args.co_contraction,
                     damping_implicit=not args.explicit_damping,
+                    post_impact_dt=run.post_impact_dt, switch_time_s=run.switch_time,
                     peak_force=load.peak_force(), impact_point_head_m=list(map(float, load.point)),
                     impact_direction_head=list(map(float, direction)), **report.to_dict())
         with open(args.json, "w") as handle:
@@ -124,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--damping-implicit", action="store_true",
                    help="implicit stiff-ligament damping (the simulate/node default)")
     b.add_argument("--fiber-implicit", action="store_true", help="linearly implicit muscle fibre steps")
+    b.add_argument("--post-impact-dt", type=_positive("--post-impact-dt"),
+                   help="larger step (a multiple of --dt) once the impact load is over (with --damping-implicit)")
     b.add_argument("--json")
     b.set_defaults(func=cmd_bench)
 
@@ -136,6 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scenario", default="frontal", choices=("frontal", "lateral"))
     s.add_argument("--duration", type=_positive("--duration"), default=0.3, help="simulated s (default 0.3)")
     s.add_argument("--dt", type=_positive("--dt"), default=5e-6, help="time step, s (default 5e-6)")
+    s.add_argument("--post-impact-dt", type=_positive("--post-impact-dt"),
+                   help="larger step, s (a multiple of --dt, e.g. 2e-5) once the impact load is over")
     s.add_argument("--co-contraction", type=_non_negative("--co-contraction"), default=0.0,
                    help="minimum muscle activation in [0, 1) (default 0)")
     s.add_argument("--peak-force", type=_non_negative("--peak-force"), default=16e3, help="N (default 16000)")

@@ -19,7 +19,61 @@ from .dynamics.step import Workspace
 from .impact import ImpactLoad
 from .injury import compute_injury_report, load_rom_limits
 
-__all__ = ["Simulator", "Run", "Chunk", "Snapshot", "SimulationError", "EquilibriumError"]
+__all__ = ["Simulator", "Run", "Chunk", "Snapshot", "SimulationError", "EquilibriumError", "step_schedule"]
+
+MAX_DT = 1e-4
+
+
+def _check_step(name, value):
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"{name} must be > 0 and finite, got {value}")
+    if value > MAX_DT:
+        raise ValueError(f"{name} = {value} s is far too large for this stiff model (use <= {MAX_DT:g} s; "
+                         "default 5e-6)")
+
+
+def _decimation(kinematics_period, dt) -> int:
+    return max(1, int(round(kinematics_period / dt)))
+
+
+def load_end_time(load) -> float | None:
+    """The time after which the kernel applies no load, or None if it never applies any.
+
+    The kernel evaluates the profile as zero outside [times[0], times[-1]], so every profile
+    ends by its last sample: at the first sample of its trailing zeros, or at its last sample
+    if that is non-zero (still applied at exactly that time)."""
+    if load is None:
+        return None
+    nonzero = np.flatnonzero(np.any(load.values != 0.0, axis=1))
+    if nonzero.size == 0:
+        return None
+    return float(load.times[min(nonzero[-1] + 1, load.times.shape[0] - 1)])
+
+
+def step_schedule(load, dt, post_impact_dt=None, kinematics_period=None):
+    """(ratio, switch): steps of dt up to step `switch` (counted in dt), then of ratio * dt.
+
+    ratio = post_impact_dt / dt (1 when post_impact_dt is None or dt: one rate, switch = 0).
+    The switch is the first multiple of lcm(ratio, kinematics_period / dt) steps strictly after
+    load_end_time(load) (0 without load), so that every later step time stays on the
+    post_impact_dt grid and the kinematics_period samples continue on their grid.
+    """
+    _check_step("dt", dt)
+    if post_impact_dt is None:
+        return 1, 0
+    _check_step("post_impact_dt", post_impact_dt)
+    ratio = int(round(post_impact_dt / dt))
+    if ratio < 1 or abs(ratio * dt - post_impact_dt) > 1e-9 * post_impact_dt:
+        raise ValueError(f"post_impact_dt ({post_impact_dt!r} s) must be a whole multiple of dt ({dt!r} s)")
+    if ratio == 1:
+        return 1, 0
+    end = load_end_time(load)
+    if end is None:
+        return ratio, 0
+    grid = math.lcm(ratio, _decimation(kinematics_period, dt) if kinematics_period else 1)
+    # strictly after the end (the last sample may still be applied at its time), by more than
+    # 1e-6 grid cell so that the rounding of the kernel's time (t0 + s * dt) cannot matter
+    return ratio, grid * (math.floor(end / (grid * dt) + 1e-6) + 1)
 
 
 def rotation_to_quaternion(R):
@@ -86,8 +140,16 @@ class Simulator:
         self.rom_limits = rom_limits if rom_limits is not None else load_rom_limits()
 
     def start(self, load: ImpactLoad | None, dt: float = 5e-6, kinematics_period: float = 1e-5,
-              damping_implicit: bool = True) -> "Run":
+              damping_implicit: bool = True, post_impact_dt: float | None = None) -> "Run":
         """A new run from the equilibrium.
+
+        post_impact_dt (None: off): a larger step (a whole multiple of dt, <= 1e-4 s) once the
+        load is over, from the switch time of `step_schedule` (the first common multiple of
+        post_impact_dt and kinematics_period strictly after the load's end; 0 without load).
+        Kinematic samples are the steps whose time is a multiple of kinematics_period: every
+        kinematics_period before the switch, every lcm(kinematics_period, post_impact_dt) after.
+        With implicit damping, 2e-5 s after the pulse keeps the 0.3 s frontal and lateral
+        metrics within 0.5 % of the converged run (test/test_multirate.py).
 
         damping_implicit (default True): the dampers of the stiffest ligaments are integrated
         linearly implicitly. With the plain explicit scheme of SPEC §4 (False) the alar and
@@ -95,13 +157,15 @@ class Simulator:
         upper-cervical ROM peaks are 16-60 % off the converged (dt -> 0) answer; with it, 5 µs
         and 10 µs runs agree with the converged answer to < 0.1 %.
         """
-        return Run(self, load, dt, kinematics_period, damping_implicit)
+        return Run(self, load, dt, kinematics_period, damping_implicit, post_impact_dt)
 
-    def simulate(self, load, duration, dt=5e-6, progress=None, damping_implicit=True) -> "Run":
+    def simulate(self, load, duration, dt=5e-6, progress=None, damping_implicit=True,
+                 post_impact_dt=None) -> "Run":
         """A whole run at once (progress(fraction) is called between chunks)."""
-        run = self.start(load, dt, kinematics_period=dt, damping_implicit=damping_implicit)
+        run = self.start(load, dt, kinematics_period=dt, damping_implicit=damping_implicit,
+                         post_impact_dt=post_impact_dt)
         chunk_time = max(dt, min(duration / 100.0, 0.01))
-        while run.time < duration - 0.5 * dt:
+        while run._tick(duration) > run._ticks:
             run.advance(min(duration, run.time + chunk_time), sample=False)
             if progress is not None:
                 progress(min(1.0, run.time / duration))
@@ -109,66 +173,96 @@ class Simulator:
 
 
 class Run:
-    """One impact run: advance() it in chunks; it keeps the full-rate record."""
+    """One impact run: advance() it in chunks; it keeps the full-rate record.
 
-    def __init__(self, sim: Simulator, load, dt, kinematics_period, damping_implicit=True):
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be > 0, got {dt}")
-        if dt > 1e-4:
-            raise ValueError(f"dt = {dt} s is far too large for this stiff model (use <= 1e-4 s; default 5e-6)")
+    Time is counted in whole steps of dt (`_ticks`), so Run.time stays ticks * dt with a
+    post-impact step too (see Simulator.start and step_schedule)."""
+
+    def __init__(self, sim: Simulator, load, dt, kinematics_period, damping_implicit=True, post_impact_dt=None):
+        _check_step("dt", dt)
         if not (kinematics_period >= dt and math.isfinite(kinematics_period)):
             raise ValueError(f"kinematics_period must be >= dt ({dt} s), got {kinematics_period}")
+        ratio, switch = step_schedule(load, dt, post_impact_dt, kinematics_period)
         self.sim = sim
         self.model = sim.model
         self.load = load
         self.dt = float(dt)
-        self.decimation = max(1, int(round(kinematics_period / dt)))
+        self.post_impact_dt = float(post_impact_dt) if ratio > 1 else None
+        self._ratio, self._switch = ratio, switch
+        self.decimation = _decimation(kinematics_period, dt)
         self.damping_implicit = bool(damping_implicit)
         self.state = sim.initial_state.copy()
         self.workspace = Workspace(self.model)
         self._snapshot_workspace = Workspace(self.model)
         self._records = []
         self._steps = 0
+        self._ticks = 0
         self.failed: SimulationError | None = None
 
     @property
     def time(self) -> float:
-        return self._steps * self.dt
+        return self._ticks * self.dt
 
     @property
     def steps(self) -> int:
         return self._steps
 
+    @property
+    def switch_time(self) -> float | None:
+        """When the steps become post_impact_dt (None: a single rate)."""
+        return self._switch * self.dt if self.post_impact_dt is not None else None
+
+    def _tick(self, t):
+        """The step boundary (in dt) nearest t that the schedule reaches."""
+        k = int(round(t / self.dt))
+        if k <= self._switch:
+            return k
+        return self._switch + self._ratio * ((k - self._switch + self._ratio // 2) // self._ratio)
+
     def advance(self, t_end: float, sample: bool = True) -> Chunk | None:
-        """Run the compiled steps up to simulated time t_end (GIL released while stepping)."""
+        """Run the compiled steps up to the step boundary nearest simulated time t_end (GIL
+        released while stepping); with a post-impact step one call may step at both rates."""
         if self.failed is not None:
             raise self.failed
-        n = int(round(t_end / self.dt)) - self._steps
+        target = self._tick(t_end)
+        segments = []
+        self._segment(min(target, self._switch) - self._ticks, 1, segments)
+        self._segment((target - self._ticks) // self._ratio, self._ratio, segments)
+        return self._chunk(segments) if sample else None
+
+    def _segment(self, n, stride, segments):
+        """n steps of stride * dt; appends (record rows, first tick, stride) to segments."""
         if n <= 0:
-            return self._chunk(np.empty((0, kernel.REC_WIDTH))) if sample else None
+            return
+        h = self.dt if stride == 1 else self.post_impact_dt
         record = np.empty((n, kernel.REC_WIDTH))
+        t0, tick0 = self.state.time, self._ticks
         try:
-            rec = advance(self.model, self.state, n, self.dt, self.load, self.workspace, record,
+            rec = advance(self.model, self.state, n, h, self.load, self.workspace, record,
                           damping_implicit=self.damping_implicit)
         except SimulationError as exc:
-            done = int(round(self.state.time / self.dt)) - self._steps
+            done = int(round((self.state.time - t0) / h))
             self._records.append(record[:done].copy())
             self._steps += done
+            self._ticks += done * stride
             self.failed = exc
             raise
         self._records.append(rec)
         self._steps += n
-        return self._chunk(rec) if sample else None
+        self._ticks += n * stride
+        segments.append((rec, tick0, stride))
 
-    def _chunk(self, rec) -> Chunk:
-        first = (-(self._steps - rec.shape[0])) % self.decimation
-        rows = rec[first::self.decimation]
+    def _chunk(self, segments) -> Chunk:
+        rows = [rec[(tick0 + stride * np.arange(rec.shape[0])) % self.decimation == 0]
+                for rec, tick0, stride in segments]
+        rows = np.concatenate(rows) if rows else np.empty((0, kernel.REC_WIDTH))
         return Chunk(rows[:, kernel.REC_T].copy(), rows[:, kernel.REC_ACC].copy(), rows[:, kernel.REC_ALPHA].copy(),
                      rows[:, kernel.REC_VEL].copy(), rows[:, kernel.REC_OMEGA].copy(),
                      rows[:, kernel.REC_FORCE].copy(), rows[:, kernel.REC_TORQUE].copy(), self.snapshot())
 
     def record(self) -> np.ndarray:
-        """The full-rate record so far (one row per step, columns as in dynamics.step.REC_*)."""
+        """The full-rate record so far (one row per step, columns as in dynamics.step.REC_*;
+        rows are post_impact_dt apart after the switch: REC_T is the time)."""
         if not self._records:
             return np.empty((0, kernel.REC_WIDTH))
         if len(self._records) > 1:
@@ -202,8 +296,25 @@ class Run:
                     flexion=rec[:, kernel.REC_FLEX] - self.model.q0[4::6][None, :])
 
     def injury_report(self, cfc_accel=None, cfc_omega=None):
+        """The injury criteria of the record so far.
+
+        The SAE J211 CFC filters need uniform sampling: when a CFC is requested and the run has
+        taken post-impact steps, every signal is first resampled (linearly, np.interp) onto a
+        uniform grid of dt. Without CFC the record is used as is (HIC handles non-uniform time).
+        """
         s = self.signals()
         if s["t"].shape[0] < 2:
             raise ValueError("the run has fewer than two samples: advance it first")
+        if (cfc_accel is not None or cfc_omega is not None) and self.post_impact_dt is not None \
+                and self._ticks > self._switch:
+            s = _resampled(s, self.dt)
         return compute_injury_report(s["t"], s["head_accel"], s["head_omega_head"], s["head_alpha"],
                                      s["flexion"], self.sim.rom_limits, cfc_accel=cfc_accel, cfc_omega=cfc_omega)
+
+
+def _resampled(signals, dt):
+    """The signals (dict of (n,) or (n, k) arrays over signals["t"]) on a uniform grid of dt."""
+    t = signals["t"]
+    grid = t[0] + dt * np.arange(int(round((t[-1] - t[0]) / dt)) + 1)
+    return {name: grid if name == "t" else np.stack([np.interp(grid, t, col) for col in value.T], axis=1)
+            for name, value in signals.items()}
