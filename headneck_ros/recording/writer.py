@@ -208,14 +208,25 @@ class BagWriter:
 
     def write(self, topic: str, stamp_ns: int, cdr: bytes | bytearray | memoryview) -> None:
         """Append one CDR-serialised message; log_time = publish_time = ``stamp_ns``."""
-        if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int) or not (
-                0 <= stamp_ns < 2**64):
-            raise BagError(f"message stamp must be a non-negative integer of nanoseconds, "
-                           f"got {stamp_ns!r}")
-        data = bytes(cdr)
-        if len(data) < 4 or data[0] != 0 or data[1] > 1:
-            raise BagError(f"message for {topic} is not CDR-encapsulated bytes "
-                           f"(expected a 4-byte CDR header 00 00|01 .. ..)")
+        self.write_many(topic, (stamp_ns,), (cdr,))
+
+    def write_many(self, topic: str, stamps_ns: Iterable[int], messages: Iterable) -> None:
+        """Append CDR-serialised messages (in order) with their stamps; one lock for the batch."""
+        stamps, datas = [], []
+        for stamp_ns, cdr in zip(stamps_ns, messages, strict=True):
+            stamp_ns = int(stamp_ns) if not isinstance(stamp_ns, bool) and hasattr(stamp_ns, "__index__") \
+                else stamp_ns
+            if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int) or not (0 <= stamp_ns < 2**64):
+                raise BagError(f"message stamp must be a non-negative integer of nanoseconds, "
+                               f"got {stamp_ns!r}")
+            data = cdr if isinstance(cdr, bytes) else bytes(cdr)
+            if len(data) < 4 or data[0] != 0 or data[1] > 1:
+                raise BagError(f"message for {topic} is not CDR-encapsulated bytes "
+                               f"(expected a 4-byte CDR header 00 00|01 .. ..)")
+            stamps.append(stamp_ns)
+            datas.append(data)
+        if not stamps:
+            return
         with self._lock:
             self._busy = True
             try:
@@ -223,14 +234,16 @@ class BagWriter:
                 entry = self._topics.get(topic)
                 if entry is None:
                     raise BagError(f"topic {topic!r} was not added to the bag; add_topic first")
-                self._mcap.add_message(channel_id=entry.channel_id, log_time=stamp_ns,
-                                       data=data, publish_time=stamp_ns)
-                entry.count += 1
-                self._count += 1
-                if self._start_ns is None or stamp_ns < self._start_ns:
-                    self._start_ns = stamp_ns
-                if self._end_ns is None or stamp_ns > self._end_ns:
-                    self._end_ns = stamp_ns
+                add, channel = self._mcap.add_message, entry.channel_id
+                for stamp_ns, data in zip(stamps, datas):
+                    add(channel_id=channel, log_time=stamp_ns, data=data, publish_time=stamp_ns)
+                entry.count += len(stamps)
+                self._count += len(stamps)
+                low, high = min(stamps), max(stamps)
+                if self._start_ns is None or low < self._start_ns:
+                    self._start_ns = low
+                if self._end_ns is None or high > self._end_ns:
+                    self._end_ns = high
             finally:
                 self._busy = False
             pending, self._pending = self._pending, None
