@@ -27,53 +27,96 @@ def stamp_ns(value: Time) -> int:
     return value.sec * 1_000_000_000 + value.nanosec
 
 
-def _fill3(target, values):
-    target.x, target.y, target.z = float(values[0]), float(values[1]), float(values[2])
+def stamps_ns(start_ns: int, t) -> np.ndarray:
+    """stamp_ns of every simulated time in t (rounded like `stamp`)."""
+    return int(start_ns) + np.round(np.asarray(t, float) * 1e9).astype(np.int64)
 
 
-def kinematics_messages(chunk, start_ns: int):
-    """Yield (head_accel, head_twist, applied_wrench) for every kinematic sample of a chunk.
+def _set3(target, v, k):
+    target.x, target.y, target.z = float(v[k]), float(v[k + 1]), float(v[k + 2])
 
-    The three message objects are reused (refilled) for each sample: serialise or copy them
-    before asking for the next one.
-    """
-    a, v, w = AccelStamped(), TwistStamped(), WrenchStamped()
-    for msg in (a, v, w):
+
+def _stamped(cls):
+    def make():
+        msg = cls()
         msg.header.frame_id = WORLD_FRAME
-    fields = (a.accel.linear, a.accel.angular, v.twist.linear, v.twist.angular,
-              w.wrench.force, w.wrench.torque)
-    columns = [np.asarray(x, float).tolist() for x in (
-        chunk.head_accel, chunk.head_alpha, chunk.head_velocity, chunk.head_omega,
-        chunk.force, chunk.torque)]
-    for k, t in enumerate(np.asarray(chunk.t, float).tolist()):
-        st = stamp(start_ns, t)
-        a.header.stamp = v.header.stamp = w.header.stamp = st
-        for target, column in zip(fields, columns):
-            target.x, target.y, target.z = column[k]
-        yield a, v, w
+        return msg
+    return make
 
 
-def vertebra_poses(snapshot, start_ns: int) -> PoseArray:
-    msg = PoseArray()
-    msg.header.stamp, msg.header.frame_id = stamp(start_ns, snapshot.t), WORLD_FRAME
-    for position, quat in zip(np.asarray(snapshot.body_position, float),
-                              np.asarray(snapshot.body_quaternion, float)):
-        pose = Pose()
-        _fill3(pose.position, position)
-        pose.orientation.x, pose.orientation.y = float(quat[0]), float(quat[1])
-        pose.orientation.z, pose.orientation.w = float(quat[2]), float(quat[3])
-        msg.poses.append(pose)
-    return msg
+def _fill_accel(msg, v):
+    _set3(msg.accel.linear, v, 0)
+    _set3(msg.accel.angular, v, 3)
 
 
-def joint_state(snapshot, names, start_ns: int) -> JointState:
-    msg = JointState()
-    msg.header.stamp, msg.header.frame_id = stamp(start_ns, snapshot.t), WORLD_FRAME
-    msg.name = list(names)
-    msg.position = np.asarray(snapshot.q, float).tolist()
-    msg.velocity = np.asarray(snapshot.qd, float).tolist()
-    msg.effort = np.asarray(snapshot.generalized_force, float).tolist()
-    return msg
+def _fill_twist(msg, v):
+    _set3(msg.twist.linear, v, 0)
+    _set3(msg.twist.angular, v, 3)
+
+
+def _fill_wrench(msg, v):
+    _set3(msg.wrench.force, v, 0)
+    _set3(msg.wrench.torque, v, 3)
+
+
+def _fill_poses(msg, v):
+    for i, pose in enumerate(msg.poses):
+        _set3(pose.position, v, 7 * i)
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = (float(x) for x in v[7 * i + 3:7 * i + 7])
+
+
+class StreamEncoder:
+    """Serialised messages of the node's streams, a whole chunk at a time (see packing).
+
+    Topic contents: head_accel = head CoM linear / angular acceleration, head_twist = head CoM
+    velocity / angular velocity, applied_wrench = the impact force and its torque about the
+    head CoM, all in `t1`; vertebra_poses = the body origins and orientations C7 ... C0;
+    joint_states = the coordinates (positions, rates, generalised forces).
+    """
+
+    def __init__(self, coordinate_names, n_bodies: int):
+        from .packing import FixedLayout
+
+        names = list(coordinate_names)
+        n = len(names)
+
+        def make_poses():
+            msg = _stamped(PoseArray)()
+            msg.poses = [Pose() for _ in range(n_bodies)]
+            return msg
+
+        def make_joints():
+            msg = _stamped(JointState)()
+            msg.name = list(names)
+            return msg
+
+        def fill_joints(msg, v):
+            msg.position, msg.velocity, msg.effort = v[:n].tolist(), v[n:2 * n].tolist(), v[2 * n:].tolist()
+
+        self.head_accel = FixedLayout(_stamped(AccelStamped), _fill_accel, 6)
+        self.head_twist = FixedLayout(_stamped(TwistStamped), _fill_twist, 6)
+        self.applied_wrench = FixedLayout(_stamped(WrenchStamped), _fill_wrench, 6)
+        self.vertebra_poses = FixedLayout(make_poses, _fill_poses, 7 * n_bodies)
+        self.joint_states = FixedLayout(make_joints, fill_joints, 3 * n)
+
+    def kinematics(self, chunk, start_ns: int):
+        """(stamps_ns, {topic: [serialised message per sample]}) of a chunk's kinematic samples."""
+        stamps = stamps_ns(start_ns, chunk.t)
+        return stamps, {
+            "head_accel": self.head_accel.pack(stamps, np.hstack([chunk.head_accel, chunk.head_alpha])),
+            "head_twist": self.head_twist.pack(stamps, np.hstack([chunk.head_velocity, chunk.head_omega])),
+            "applied_wrench": self.applied_wrench.pack(stamps, np.hstack([chunk.force, chunk.torque])),
+        }
+
+    def state(self, snapshot, start_ns: int):
+        """(stamp_ns, vertebra_poses bytes, joint_states bytes) of one snapshot."""
+        stamp = stamps_ns(start_ns, [snapshot.t])
+        poses = np.hstack([np.asarray(snapshot.body_position, float),
+                           np.asarray(snapshot.body_quaternion, float)]).reshape(1, -1)
+        joints = np.concatenate([snapshot.q, snapshot.qd, snapshot.generalized_force]).reshape(1, -1)
+        return (int(stamp[0]), self.vertebra_poses.pack(stamp, poses)[0],
+                self.joint_states.pack(stamp, joints)[0])
 
 
 # --------------------------------------------------------------------------- wrench commands
