@@ -14,10 +14,13 @@
       co_contraction: 0.0        # 0..1, used by the initial equilibrium
     sim:
       duration: 0.05             # s of simulated time per run
-      dt: 0.000005               # s, integration step
-      publish_period: 0.0005     # s, poses / joint states / markers
-      kinematics_period: 0.00001 # s, head_accel / head_twist / applied_wrench
-      realtime_factor: 0.0       # 0 = as fast as possible; 0.01 = 100x slow motion
+      dt: 0.000005               # s, integration step while the impact load acts
+      post_impact_dt: 0.00002    # s, step once the load is over (0 = dt throughout)
+      publish_period: 0.001      # s, poses / joint states / markers
+      kinematics_period: 0.0001  # s, head_accel / head_twist / applied_wrench (10 kHz)
+      realtime_factor: 0.0       # 0 = as fast as possible; 1 = live; 0.01 = 100x slow motion
+    markers:
+      max_rate: 30.0             # Hz of wall time, paced runs (0 = every publish period)
     record:
       enabled: true
       directory: bags             # relative to the working directory

@@ -38,7 +38,8 @@ ROOT = Path(__file__).resolve().parent.parent
 NAMESPACE = f"/test{os.getpid()}"
 NS = f"{NAMESPACE}/headneck_sim"
 DURATION = 0.01            # s simulated per run
-KIN, PUB = 1e-5, 5e-4      # default sampling periods
+KIN = 1e-4                 # the default kinematics period (10 kHz)
+PUB = 5e-4                 # set below (default 1e-3), so that a marker frame falls inside the 0.7 ms pulse
 N_KIN = int(round(DURATION / KIN))
 N_STATE = int(round(DURATION / PUB)) + 1      # + the initial posture at t = 0
 TOPICS = {
@@ -62,7 +63,7 @@ def start_node(env, bag_dir, log_path, *extra):
     cmd = [sys.executable, "-m", "headneck_ros.ros.node", "--ros-args", "-r", f"__ns:={NAMESPACE}",
            "--params-file", str(ROOT / "config" / "headneck.yaml"),
            "-p", f"sim.duration:={DURATION}", "-p", f"record.directory:={bag_dir}",
-           "-p", "command.window:=0.3", *extra]
+           "-p", f"sim.publish_period:={PUB}", "-p", "command.window:=0.3", *extra]
     return subprocess.Popen(cmd, env=env, stdout=open(log_path, "w"), stderr=subprocess.STDOUT)
 
 
@@ -216,10 +217,10 @@ def test_trigger_streams_every_topic_and_answers_with_the_published_metrics(ros)
                       for m in received["applied_wrench"]])
     magnitude = np.linalg.norm(force, axis=1)
     at = {round(t / KIN): k for k, t in enumerate(t_kin)}
-    assert magnitude[at[20]] == pytest.approx(16000.0, rel=1e-9)      # t = 0.2 ms
-    assert magnitude[at[10]] == pytest.approx(8000.0, rel=1e-9)       # t = 0.1 ms
-    assert magnitude[at[45]] == pytest.approx(8000.0, rel=1e-9)       # t = 0.45 ms
-    assert np.all(magnitude[at[71]:] == 0.0)
+    assert magnitude[at[2]] == pytest.approx(16000.0, rel=1e-9)       # t = 0.2 ms
+    assert magnitude[at[1]] == pytest.approx(8000.0, rel=1e-9)        # t = 0.1 ms
+    assert magnitude[at[4]] == pytest.approx(9600.0, rel=1e-9)        # t = 0.4 ms
+    assert np.all(magnitude[at[7]:] == 0.0)
     # joint states: the 48 coordinates in body order, initial posture first
     js = received["joint_states"][0]
     assert len(js.name) == 48 and js.name[4] == "C7/ry" and js.name[-1] == "C0/rz"
@@ -241,7 +242,7 @@ def test_trigger_streams_every_topic_and_answers_with_the_published_metrics(ros)
     assert arrow.type == Marker.ARROW and arrow.action == Marker.ADD and len(arrow.points) == 2
     tip = np.array([arrow.points[1].x, arrow.points[1].y, arrow.points[1].z])
     tail = np.array([arrow.points[0].x, arrow.points[0].y, arrow.points[0].z])
-    wrench_at = received["applied_wrench"][at[50] - 1].wrench.force   # the force at t = 0.49 ms
+    wrench_at = received["applied_wrench"][at[4]].wrench.force   # the force at t = 0.4 ms
     assert np.dot(tip - tail, [wrench_at.x, wrench_at.y, wrench_at.z]) > 0   # points along the force
     assert [m for m in after.markers if m.ns == "impact"][0].action == Marker.DELETE
     # response metrics == the final ~/injury_metrics message, exactly
@@ -289,8 +290,11 @@ def test_bag_matches_the_published_messages_and_report_recomputes_the_metrics(ro
     assert [s.name for s in recorded["injury_metrics"][-1][1].status] == \
         [s.name for s in received["injury_metrics"][-1].status]
 
+    # recomputed from the recorded 10 kHz head_accel stream, HIC15 is lower than the full-rate
+    # (every step) value of the response by the sampling: 1.7 % measured at 10 kHz
     report = report_from_bag(bag)
-    assert report.hic15 == pytest.approx(result["metrics"]["hic15"], rel=0.01)
+    assert report.hic15 == pytest.approx(result["metrics"]["hic15"], rel=0.03)
+    assert report.hic15 < result["metrics"]["hic15"]
     assert report.bric == pytest.approx(result["metrics"]["bric"], rel=0.01)
     out = tmp_path / "report.json"
     assert report_main([str(bag), "--json", str(out)]) == 0
@@ -380,7 +384,9 @@ def test_bad_parameters_are_refused_with_reasons(ros):
     assert not results[0].successful and "multiple of sim.dt" in results[0].reason
     values = client.get("impact.site", "impact.rise_time", "sim.dt", "sim.kinematics_period")
     assert values[0].string_value == "frontal"
-    assert [v.double_value for v in values[1:]] == [2e-4, 5e-6, 1e-5]
+    assert [v.double_value for v in values[1:]] == [2e-4, 5e-6, 1e-4]
+    results = client.set(sim__post_impact_dt=3e-5)
+    assert not results[0].successful and "sim.post_impact_dt" in results[0].reason
     describe = client.node.create_client(DescribeParameters, f"{NS}/describe_parameters")
     described = client.call(describe, DescribeParameters.Request(
         names=["impact.peak_force", "muscles.co_contraction", "impact.site"])).descriptors
@@ -477,7 +483,7 @@ def test_reset_recomputes_the_equilibrium_and_a_diverging_run_leaves_an_incomple
     answer = client.call(client.reset, Trigger.Request())
     assert answer.success and "co-contraction 0.0" in answer.message
     # a step of 1e-4 s is too coarse for this stiff model: the run diverges (within ~3 ms)
-    result = client.set_atomically(sim__dt=1e-4, sim__kinematics_period=1e-4)
+    result = client.set_atomically(sim__dt=1e-4, sim__kinematics_period=1e-4, sim__post_impact_dt=0.0)
     assert result.successful, result.reason
     try:
         client.clear()
@@ -490,7 +496,7 @@ def test_reset_recomputes_the_equilibrium_and_a_diverging_run_leaves_an_incomple
         assert not reader.is_complete and "diverged" in reader.reason
         assert reader.topic_info()[f"{NS}/head_accel"].message_count == summary["messages"]["head_accel"]
     finally:
-        assert client.set_atomically(sim__dt=5e-6, sim__kinematics_period=1e-5).successful
+        assert client.set_atomically(sim__dt=5e-6, sim__kinematics_period=KIN, sim__post_impact_dt=2e-5).successful
 
 
 def test_a_t1_frame_command_is_applied_along_the_world_axes_with_its_couple(ros):

@@ -122,7 +122,11 @@ def test_params_file_holds_exactly_the_declared_defaults():
     ({"impact.peak_force": float("nan")}, "not a finite"),
     ({"impact.peak_force": -5.0}, "outside"),
     ({"sim.kinematics_period": 7e-6}, "multiple of sim.dt"),
-    ({"sim.publish_period": 2.5e-5}, "multiple of sim.kinematics_period"),
+    ({"sim.publish_period": 2.5e-4}, "multiple of sim.kinematics_period"),
+    ({"sim.post_impact_dt": 1.2e-5}, "multiple of sim.dt"),
+    ({"sim.post_impact_dt": 4e-5, "sim.kinematics_period": 6e-5, "sim.publish_period": 6e-4},
+     "multiple of sim.post_impact_dt"),
+    ({"markers.max_rate": -1.0}, "outside"),
     ({"muscles.co_contraction": 1.5}, "outside"),
     ({"record.directory": "  "}, "must not be empty"),
 ])
@@ -134,5 +138,9 @@ def test_bad_parameter_sets_are_refused_with_a_reason(change, words):
 
 def test_good_parameter_changes_pass():
     values = dict(params.DEFAULTS, **{"sim.dt": 2e-6, "sim.kinematics_period": 1e-5,
-                                      "sim.publish_period": 1e-4, "impact.site": "custom"})
+                                      "sim.publish_period": 1e-4, "impact.site": "custom",
+                                      "sim.post_impact_dt": 1e-5})
+    assert params.validate(values) == []
+    # the fixed step (no post-impact step) frees the kinematics period from its grid
+    values.update({"sim.post_impact_dt": 0.0, "sim.kinematics_period": 6e-6, "sim.publish_period": 6e-4})
     assert params.validate(values) == []

@@ -9,7 +9,6 @@ between two publication chunks; its bag is then finalised marked incomplete.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import sys
@@ -39,7 +38,7 @@ from ..bag_report import START_KEY
 NODE_NAME = "headneck_sim"
 # Interim (running-maxima) ~/injury_metrics every this much simulated time, thinned so that
 # recomputing the report over the growing record costs at most 1/RUNNING_METRICS_COST_SHARE of
-# the wall time, and the final report at the end.
+# the wall time (streaming.ChunkStream), and the final report at the end.
 RUNNING_METRICS_PERIOD = 0.005
 RUNNING_METRICS_COST_SHARE = 10.0
 STREAM_DEPTH = 20000          # kinematics arrive in bursts; reliable keep-last must not drop them
@@ -106,6 +105,7 @@ class HeadneckSimNode(Node):
         self.sim = None
         self._build_simulator()
         self.markers = MarkerBuilder(self.model)
+        self.encoder = conversions.StreamEncoder(self.model.coordinate_names, len(self.model.body_names))
         self.urdf = generate_urdf(self.model)
 
         self.topic_names = {}
@@ -304,6 +304,7 @@ class HeadneckSimNode(Node):
 
     def _execute(self, load, kind, values, impact: str = "") -> dict:
         from headneck_ros.simulation import SimulationError
+        from headneck_ros.streaming import ChunkStream
         log = self.get_logger()
         if values["muscles.co_contraction"] != self._sim_co_contraction:
             self._build_simulator()
@@ -312,55 +313,40 @@ class HeadneckSimNode(Node):
         run_id = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime(start_ns / 1e9)) + \
             f"_{os.getpid()}_{self._run_seq:03d}_{kind}"
         duration = float(values["sim.duration"])
-        pub_period = float(values["sim.publish_period"])
         factor = float(values["sim.realtime_factor"])
+        max_rate = float(values["markers.max_rate"])
         bag = self._open_bag(run_id, start_ns, impact) if values["record.enabled"] else None
         log.info(f"run {run_id}: {kind}, {duration * 1e3:.3f} ms simulated"
                  + (f", bag {bag.directory}" if bag else ""))
         emitter = _Emitter(self, bag)
         wall0 = time.monotonic()
-        max_lag = 0.0
         markers_dropped = 0
-        error, complete, run, metrics = None, False, None, None
+        error, complete, run, metrics, stream = None, False, None, None, None
         try:
             if bag is not None:
                 emitter.emit("robot_description", String(data=self.urdf), start_ns)
-            metrics_every = max(1, int(round(RUNNING_METRICS_PERIOD / pub_period)))
-            next_interim_wall = 0.0
-            n_chunks = max(1, int(math.ceil(duration / pub_period - 1e-9)))
             run = self.sim.start(load, dt=float(values["sim.dt"]),
-                                 kinematics_period=float(values["sim.kinematics_period"]))
+                                 kinematics_period=float(values["sim.kinematics_period"]),
+                                 post_impact_dt=float(values["sim.post_impact_dt"]) or None)
             self._emit_state(emitter, run.snapshot(), start_ns)   # the initial posture at t = 0
-            for k in range(n_chunks):
+            stream = ChunkStream(run, duration, float(values["sim.publish_period"]), factor,
+                                 marker_period=factor / max_rate if factor > 0 and max_rate > 0 else 0.0,
+                                 report_period=RUNNING_METRICS_PERIOD,
+                                 report_cost_share=RUNNING_METRICS_COST_SHARE)
+            for item in stream:
                 if self._stop.is_set():
                     raise RunAborted("interrupted (signal or shutdown)")
-                t_end = min((k + 1) * pub_period, duration)
-                chunk = run.advance(t_end)
-                for a, v, w in conversions.kinematics_messages(chunk, start_ns):
-                    emitter.emit_stamped("head_accel", a)
-                    emitter.emit_stamped("head_twist", v)
-                    emitter.emit_stamped("applied_wrench", w)
-                # paced runs drop marker frames (visualisation only, ~5 ms each to serialise)
-                # while behind the wall clock, so the physics topics keep real time
-                behind = factor > 0 and time.monotonic() > wall0 + t_end / factor
-                last = k + 1 == n_chunks
-                snap_ns = self._emit_state(emitter, chunk.snapshot, start_ns, markers=last or not behind)
-                if behind and not last:
-                    markers_dropped += 1
-                if (k + 1) % metrics_every == 0 and k + 1 < n_chunks and \
-                        time.monotonic() >= next_interim_wall:
-                    began = time.monotonic()
+                stamps, kinematics = self.encoder.kinematics(item.chunk, start_ns)
+                for topic, messages in kinematics.items():
+                    emitter.emit_many(topic, stamps, messages)
+                # a paced run that is late drops marker frames (visualisation only, ~5 ms each
+                # to serialise), never the physics topics
+                markers = item.markers and (item.last or not stream.behind(item))
+                markers_dropped += item.markers and not markers
+                snap_ns = self._emit_state(emitter, item.chunk.snapshot, start_ns, markers=markers)
+                if item.report is not None:
                     emitter.emit_stamped("injury_metrics", diagnostics.metrics_array(
-                        run.injury_report(), snap_ns, final=False,
-                        pacing=(factor, max_lag if factor > 0 else None)))
-                    next_interim_wall = began + RUNNING_METRICS_COST_SHARE * (time.monotonic() - began)
-                if factor > 0:
-                    target = wall0 + t_end / factor
-                    now = time.monotonic()
-                    if now < target:
-                        time.sleep(target - now)
-                    else:
-                        max_lag = max(max_lag, now - target)
+                        item.report, snap_ns, final=False, pacing=(factor, stream.max_lag_s)))
             complete = True
         except RunAborted as exc:
             error = str(exc)
@@ -369,8 +355,10 @@ class HeadneckSimNode(Node):
         except Exception as exc:
             error = f"{type(exc).__name__}: {exc}"
         finally:
+            if stream is not None:
+                stream.close()
             sim_time = float(run.time) if run is not None else 0.0
-            pacing = (factor, max_lag if factor > 0 else None)
+            pacing = (factor, stream.max_lag_s if stream is not None else None)
             try:
                 if run is not None and sim_time > 0:
                     report = run.injury_report()
@@ -386,12 +374,14 @@ class HeadneckSimNode(Node):
         result = {
             "run_id": run_id, "kind": kind, "impact": impact, "complete": complete, "error": error,
             "sim_time_s": sim_time, "wall_time_s": time.monotonic() - wall0,
-            "realtime_factor": factor, "max_lag_s": pacing[1], "markers_dropped": markers_dropped,
+            "realtime_factor": factor, "max_lag_s": pacing[1], "markers_dropped": int(markers_dropped),
             "bag": bag_path, "metrics": metrics,
             "messages": emitter.counts,
         }
         summary = (f"run {run_id} {'finished' if complete else 'ended: ' + str(error)} "
-                   f"({sim_time * 1e3:.3f} ms simulated in {result['wall_time_s']:.2f} s)")
+                   f"({sim_time * 1e3:.3f} ms simulated in {result['wall_time_s']:.2f} s"
+                   + (f", at most {pacing[1] * 1e3:.1f} ms behind real time x {factor:g}" if pacing[1] is not None
+                      else "") + ")")
         if complete:  # rclpy fixes a logging call site's severity: one call per level
             log.info(summary)
         else:
@@ -401,10 +391,9 @@ class HeadneckSimNode(Node):
     def _emit_state(self, emitter, snap, start_ns, markers: bool = True) -> int:
         """vertebra_poses, joint_states and (unless told not to) markers of one snapshot;
         returns its stamp (ns)."""
-        emitter.emit_stamped("vertebra_poses", conversions.vertebra_poses(snap, start_ns))
-        emitter.emit_stamped("joint_states",
-                             conversions.joint_state(snap, self.model.coordinate_names, start_ns))
-        snap_ns = start_ns + int(round(snap.t * 1e9))
+        snap_ns, poses, joints = self.encoder.state(snap, start_ns)
+        emitter.emit_many("vertebra_poses", (snap_ns,), (poses,))
+        emitter.emit_many("joint_states", (snap_ns,), (joints,))
         if markers:
             emitter.emit("markers", self.markers.build(snap, start_ns), snap_ns)
         return snap_ns
@@ -429,11 +418,16 @@ class _Emitter:
         self.counts = {}
 
     def emit(self, topic: str, msg, stamp_ns: int):
-        data = serialize_message(msg)
-        self.node.pubs[topic].publish(data)
+        self.emit_many(topic, (stamp_ns,), (serialize_message(msg),))
+
+    def emit_many(self, topic: str, stamps_ns, messages):
+        """Publish already serialised messages in order and record them with their stamps."""
+        publish = self.node.pubs[topic].publish
+        for data in messages:
+            publish(data)
         if self.bag is not None:
-            self.bag.write(self.node.topic_names[topic], stamp_ns, data)
-        self.counts[topic] = self.counts.get(topic, 0) + 1
+            self.bag.write_many(self.node.topic_names[topic], stamps_ns, messages)
+        self.counts[topic] = self.counts.get(topic, 0) + len(messages)
 
     def emit_stamped(self, topic: str, msg):
         self.emit(topic, msg, conversions.stamp_ns(msg.header.stamp))

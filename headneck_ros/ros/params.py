@@ -44,15 +44,23 @@ PARAMETERS = (
               "a change is applied at the next run or ~/reset", 0.0, 1.0),
     ParamSpec("sim.duration", "double", 0.05, "simulated time of one run, s", 1.0e-4, 10.0),
     ParamSpec("sim.dt", "double", 5.0e-6, "integration step, s", 1.0e-7, 1.0e-4),
-    ParamSpec("sim.publish_period", "double", 5.0e-4,
+    ParamSpec("sim.post_impact_dt", "double", 2.0e-5,
+              "integration step once the impact load is over, s (a multiple of sim.dt; "
+              "0 = sim.dt throughout). 2e-5 keeps every metric within 0.5 % of the converged "
+              "run and streams ~2x faster than real time", 0.0, 1.0e-4),
+    ParamSpec("sim.publish_period", "double", 1.0e-3,
               "simulated-time period of poses, joint states and markers, s "
               "(a multiple of sim.kinematics_period)", 1.0e-6, 1.0),
-    ParamSpec("sim.kinematics_period", "double", 1.0e-5,
+    ParamSpec("sim.kinematics_period", "double", 1.0e-4,
               "simulated-time period of head_accel, head_twist, applied_wrench, s "
-              "(a multiple of sim.dt)", 1.0e-7, 0.1),
+              "(a multiple of sim.dt and of sim.post_impact_dt; 1e-4 = 10 kHz)", 1.0e-7, 0.1),
     ParamSpec("sim.realtime_factor", "double", 0.0,
               "0 = as fast as possible; otherwise publish paced to wall time x factor "
               "(e.g. 0.01 = slow motion)", 0.0, 100.0),
+    ParamSpec("markers.max_rate", "double", 30.0,
+              "paced runs publish ~/markers at most this many times per wall-clock second "
+              "(0 = at every sim.publish_period); unpaced runs publish them every publish period",
+              0.0, 1000.0),
     ParamSpec("record.enabled", "bool", True, "record every run as a rosbag2 MCAP bag"),
     ParamSpec("record.directory", "string", "bags",
               "directory in which run bags are created (relative to the working directory)"),
@@ -112,6 +120,13 @@ def validate(values: dict) -> list[str]:
     dt, kin, pub = values["sim.dt"], values["sim.kinematics_period"], values["sim.publish_period"]
     if not _is_multiple(kin, dt):
         reasons.append(f"sim.kinematics_period ({kin!r} s) must be a whole multiple of sim.dt ({dt!r} s)")
+    post = values["sim.post_impact_dt"]
+    if post > 0:
+        if not _is_multiple(post, dt):
+            reasons.append(f"sim.post_impact_dt ({post!r} s) must be 0 or a whole multiple of sim.dt ({dt!r} s)")
+        elif not _is_multiple(kin, post):
+            reasons.append(f"sim.kinematics_period ({kin!r} s) must be a whole multiple of "
+                           f"sim.post_impact_dt ({post!r} s), or set sim.post_impact_dt to 0")
     if not _is_multiple(pub, kin):
         reasons.append(f"sim.publish_period ({pub!r} s) must be a whole multiple of "
                        f"sim.kinematics_period ({kin!r} s)")
