@@ -71,3 +71,52 @@ def test_a_fill_that_writes_no_float64_field_is_refused():
         msg.accel.linear.x = float(v[0])   # only one of the two values lands in the message
     with pytest.raises(ValueError, match="not in the serialised message"):
         FixedLayout(AccelStamped, fill, 2)
+
+
+def test_kinematics_of_a_chunk_carry_its_samples_on_the_three_topics(encoder, simulator):
+    from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+    from headneck_ros.impact import scenario_load
+    chunk = simulator.start(scenario_load("frontal"), kinematics_period=1e-4).advance(1e-3)
+    stamps, packed = encoder.kinematics(chunk, 5 * 10**18)
+    assert stamps.tolist() == (5 * 10**18 + np.round(chunk.t * 1e9).astype(np.int64)).tolist()
+    for k in range(len(stamps)):
+        a = deserialize_message(packed["head_accel"][k], AccelStamped)
+        v = deserialize_message(packed["head_twist"][k], TwistStamped)
+        w = deserialize_message(packed["applied_wrench"][k], WrenchStamped)
+        assert [a.accel.linear.x, a.accel.angular.y] == [chunk.head_accel[k, 0], chunk.head_alpha[k, 1]]
+        assert [v.twist.linear.z, v.twist.angular.x] == [chunk.head_velocity[k, 2], chunk.head_omega[k, 0]]
+        assert [w.wrench.force.x, w.wrench.torque.z] == [chunk.force[k, 0], chunk.torque[k, 2]]
+    # the pulse is on the wire: 16 kN at t = 0.2 ms
+    w = deserialize_message(packed["applied_wrench"][2], WrenchStamped)
+    assert np.linalg.norm([w.wrench.force.x, w.wrench.force.y, w.wrench.force.z]) == pytest.approx(16000.0)
+
+
+def test_packed_markers_are_the_marker_array_of_the_snapshot(full_model, simulator):
+    from visualization_msgs.msg import Marker, MarkerArray
+    from headneck_ros.impact import scenario_load
+    from headneck_ros.ros.markers import LIGAMENT_COLOUR_FORCE, MarkerBuilder, force_colours
+    builder = MarkerBuilder(full_model)
+    run = simulator.start(scenario_load("frontal"))
+    for t_end, arrow_action in ((3e-4, Marker.ADD), (1e-3, Marker.DELETE)):
+        snap = run.advance(t_end).snapshot
+        msg = deserialize_message(builder.serialize(snap, 10**18), MarkerArray)
+        assert msg == builder.build(snap, 10**18)
+        by_ns = {}
+        for m in msg.markers:
+            by_ns.setdefault(m.ns, []).append(m)
+            assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == 10**18 + round(t_end * 1e9)
+        head = [m for m in by_ns["bones"] if m.id == 8][0]      # C0 = body 7
+        assert [head.pose.position.x, head.pose.orientation.w] == \
+            [snap.body_position[7, 0], snap.body_quaternion[7, 3]]
+        (ligaments,) = by_ns["ligaments"]
+        first = snap.ligament_world[0]
+        assert [ligaments.points[0].x, ligaments.points[1].z] == [first[0, 0], first[1, 2]]
+        expected = force_colours([snap.ligament_force[0] / LIGAMENT_COLOUR_FORCE])[0]
+        assert [ligaments.colors[0].r, ligaments.colors[1].b] == [float(expected[0]), float(expected[2])]
+        (muscles,) = by_ns["muscles"]
+        path = snap.muscle_path_world[0]
+        assert [muscles.points[0].y, muscles.points[1].y] == [path[0, 1], path[1, 1]]
+        (arrow,) = by_ns["impact"]
+        assert arrow.action == arrow_action
+    # the point clouds of the bones travel unchanged (body frame)
+    assert len(by_ns["bones"]) == 9 and all(len(m.points) > 50 for m in by_ns["bones"])

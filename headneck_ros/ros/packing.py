@@ -12,6 +12,7 @@ padding is zeroed, so a batch's bytes depend on its values only.
 """
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 from contextlib import contextmanager
@@ -24,22 +25,36 @@ _CDR_LE = b"\x00\x01"        # encapsulation: plain CDR, little endian
 _ORIGIN = 4                  # CDR alignment is relative to the end of the encapsulation header
 _SEC_SENTINEL = 0x5A17C0DE
 _NSEC_SENTINEL = 0x3B9A1234  # < 1e9 like a real nanosec field
+EXHAUSTIVE_PADDING_SEARCH = 4096
+
+
+_used_sentinels = itertools.count()
+
+
+def _fresh(n: int) -> np.ndarray:
+    # never the same sentinel twice in a process: rclpy's uninitialised padding can hold stale
+    # bytes of an earlier serialisation, which must not be mistaken for this one's values
+    return np.array([next(_used_sentinels) for _ in range(n)], np.float64)
 
 
 def _sentinels(n: int) -> np.ndarray:
     # distinct, tiny and negative: no real field of a template (0, 1, a length, a stamp) is one
-    return -7.3e-301 * (1.0 + np.arange(n) / 2.0 ** 30)
+    return -7.3e-301 * (1.0 + _fresh(n) / 2.0 ** 30)
+
+
+def _sentinels32(n: int) -> np.ndarray:
+    return (np.float32(-3.3e-30) * (1.0 + _fresh(n).astype(np.float32) / np.float32(2.0 ** 20))).astype(np.float32)
 
 
 def _locate(haystack: np.ndarray, needles: np.ndarray, what: str) -> np.ndarray:
+    """Index of every needle in haystack; each must occur exactly once."""
     order = np.argsort(haystack, kind="stable")
-    pos = np.searchsorted(haystack[order], needles)
-    pos = np.minimum(pos, len(order) - 1)
+    pos = np.minimum(np.searchsorted(haystack[order], needles), len(order) - 1)
     found = order[pos]
     if not np.array_equal(haystack[found], needles):
         raise ValueError(f"{what}: a value written by the fill function is not in the serialised "
-                         f"message (is every value a float64 field of it?)")
-    if np.unique(found).size != found.size or np.count_nonzero(np.isin(haystack, needles)) != needles.size:
+                         f"message (is every value a field of the declared width?)")
+    if np.count_nonzero(np.isin(haystack, needles)) != needles.size:
         raise ValueError(f"{what}: a value landed in more than one place")
     return found
 
@@ -59,10 +74,18 @@ def _stderr_silenced():
 
 
 def _zero_padding(template: np.ndarray, msg, value_bytes: np.ndarray) -> np.ndarray:
-    """The template with every byte zeroed that the message does not depend on (padding)."""
+    """The template with its padding zeroed: every byte the message does not depend on (tested
+    byte by byte for messages up to EXHAUSTIVE_PADDING_SEARCH bytes; above that, the bytes that
+    differ between serialisations of the same message, which can only be padding)."""
     out = bytearray(template.tobytes())
-    with _stderr_silenced():
-        _zero_ignored_bytes(out, msg, value_bytes)
+    if len(out) <= EXHAUSTIVE_PADDING_SEARCH:
+        with _stderr_silenced():
+            _zero_ignored_bytes(out, msg, value_bytes)
+    else:
+        for _ in range(3):
+            again = serialize_message(msg)
+            for i in np.flatnonzero(np.frombuffer(again, np.uint8) != np.frombuffer(bytes(out), np.uint8)):
+                out[i] = 0
     return np.frombuffer(bytes(out), np.uint8).copy()
 
 
@@ -79,23 +102,32 @@ def _zero_ignored_bytes(out: bytearray, msg, value_bytes: np.ndarray) -> None:
             out[i] = kept
 
 
+def _own_header(msg):
+    return [msg.header]
+
+
 class FixedLayout:
     """Serialise batches of one message type whose layout does not depend on its values.
 
     make() returns a new message with every string and sequence length as all batches will
-    have it (e.g. the frame_id, joint names); fill(msg, values) writes a vector of
-    `n_values` floats into its float64 fields (the same function builds single messages, so
-    the field mapping exists once). The message must have a std_msgs/Header as first field.
+    have it (e.g. the frame_id, joint names); fill(msg, values) writes a vector of `n_values`
+    floats into its float64 fields -- fill(msg, values, values32) when `n_float32` of them go
+    into float32 fields (colours) -- and the same function builds single messages, so the
+    field mapping exists once. headers(msg) lists the std_msgs/Header fields that all get the
+    batch's stamp (default: msg.header).
     """
 
-    def __init__(self, make: Callable[[], object], fill: Callable[[object, np.ndarray], None],
-                 n_values: int, name: str = ""):
-        self.make, self.fill, self.n_values = make, fill, int(n_values)
+    def __init__(self, make: Callable[[], object], fill: Callable[..., None], n_values: int,
+                 name: str = "", n_float32: int = 0, headers: Callable[[object], list] = _own_header):
+        self.make, self.fill, self.headers = make, fill, headers
+        self.n_values, self.n_float32 = int(n_values), int(n_float32)
         self.name = name or type(make()).__name__
-        sentinels = _sentinels(self.n_values)
+        sentinels, sentinels32 = _sentinels(self.n_values), _sentinels32(self.n_float32)
         msg = make()
-        fill(msg, sentinels)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC_SENTINEL, _NSEC_SENTINEL
+        self._fill(msg, sentinels, sentinels32)
+        n_headers = len(headers(msg))
+        for header in headers(msg):
+            header.stamp.sec, header.stamp.nanosec = _SEC_SENTINEL, _NSEC_SENTINEL
         template = np.frombuffer(serialize_message(msg), np.uint8).copy()
         if bytes(template[:2]) != _CDR_LE:
             raise ValueError(f"{self.name}: rclpy did not write little-endian CDR")
@@ -103,39 +135,64 @@ class FixedLayout:
         self.n_f64 = (self.size - _ORIGIN) // 8
         self.n_u32 = (self.size - _ORIGIN) // 4
         self.value_index = _locate(template[_ORIGIN:_ORIGIN + 8 * self.n_f64].view("<f8"), sentinels, self.name)
-        words = template[_ORIGIN:_ORIGIN + 4 * self.n_u32].view("<u4")
-        self.sec_index, self.nsec_index = _locate(
-            words, np.array([_SEC_SENTINEL, _NSEC_SENTINEL], np.uint32), self.name + " header stamp")
+        words = template[_ORIGIN:_ORIGIN + 4 * self.n_u32]
+        self.value32_index = _locate(words.view("<f4"), sentinels32, self.name + " float32")
+        self.sec_index = np.flatnonzero(words.view("<u4") == _SEC_SENTINEL)
+        self.nsec_index = np.flatnonzero(words.view("<u4") == _NSEC_SENTINEL)
+        if not (self.sec_index.size == self.nsec_index.size == n_headers):
+            raise ValueError(f"{self.name}: found {self.sec_index.size} stamps for {n_headers} headers")
         self.template = _zero_padding(template, msg, self._value_bytes())
+
+    def _fill(self, msg, values, values32):
+        if self.n_float32:
+            self.fill(msg, values, values32)
+        else:
+            self.fill(msg, values)
 
     def _value_bytes(self) -> np.ndarray:
         mask = np.zeros(self.size, bool)
-        for index, width in ((self.value_index, 8), (np.array([self.sec_index, self.nsec_index]), 4)):
+        for index, width in ((self.value_index, 8), (self.value32_index, 4), (self.sec_index, 4),
+                             (self.nsec_index, 4)):
             for k in range(width):
                 mask[_ORIGIN + width * index + k] = True
         return mask
 
-    def message(self, stamp_ns: int, values) -> object:
+    def same_layout(self, other: "FixedLayout") -> bool:
+        """Both pack the same numbers to the same bytes (so one batch can serve both types)."""
+        return (self.size == other.size and np.array_equal(self.template, other.template)
+                and all(np.array_equal(getattr(self, k), getattr(other, k))
+                        for k in ("value_index", "value32_index", "sec_index", "nsec_index")))
+
+    def message(self, stamp_ns: int, values, values32=None) -> object:
         """One message object (for callers that want objects, and for tests)."""
         msg = self.make()
-        self.fill(msg, np.asarray(values, float))
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        self._fill(msg, np.asarray(values, float),
+                   np.asarray(values32 if values32 is not None else [], np.float32))
+        for header in self.headers(msg):
+            header.stamp.sec, header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         return msg
 
-    def pack(self, stamps_ns, values) -> list[bytes]:
-        """Serialised messages for stamps_ns (n,) and values (n, n_values), in order."""
+    def pack_blob(self, stamps_ns, values, values32=None) -> bytes:
+        """The serialised messages for stamps_ns (n,), values (n, n_values) and values32
+        (n, n_float32), back to back (each `size` bytes)."""
         stamps = np.asarray(stamps_ns, np.int64).reshape(-1)
-        values = np.asarray(values, float).reshape(stamps.size, self.n_values)
         n = stamps.size
-        if n == 0:
-            return []
-        if np.any(stamps < 0):
+        if n and stamps.min() < 0:
             raise ValueError(f"{self.name}: negative stamp")
         buf = np.empty((n, self.size), np.uint8)
         buf[:] = self.template
-        buf[:, _ORIGIN:_ORIGIN + 8 * self.n_f64].view("<f8")[:, self.value_index] = values
-        words = buf[:, _ORIGIN:_ORIGIN + 4 * self.n_u32].view("<u4")
-        words[:, self.sec_index] = stamps // 1_000_000_000
-        words[:, self.nsec_index] = stamps % 1_000_000_000
-        blob, size = buf.tobytes(), self.size
-        return [blob[i:i + size] for i in range(0, n * size, size)]
+        buf[:, _ORIGIN:_ORIGIN + 8 * self.n_f64].view("<f8")[:, self.value_index] = \
+            np.asarray(values, float).reshape(n, self.n_values)
+        words = buf[:, _ORIGIN:_ORIGIN + 4 * self.n_u32]
+        if self.n_float32:
+            words.view("<f4")[:, self.value32_index] = np.asarray(values32, np.float32).reshape(n, self.n_float32)
+        sec, nsec = np.divmod(stamps, 1_000_000_000)
+        words = words.view("<u4")
+        words[:, self.sec_index] = sec[:, None]
+        words[:, self.nsec_index] = nsec[:, None]
+        return buf.tobytes()
+
+    def pack(self, stamps_ns, values, values32=None) -> list[bytes]:
+        """The serialised messages of pack_blob, one bytes object each, in order."""
+        blob, size = self.pack_blob(stamps_ns, values, values32), self.size
+        return [blob[i:i + size] for i in range(0, len(blob), size)]
