@@ -7,12 +7,14 @@ a run so the criteria see every step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from .dynamics import step as kernel
 from .dynamics.algorithms import forward_kinematics, point_positions
+from .dynamics.chain import quaternions_from_rotations
 from .dynamics.equilibrium import EquilibriumError, initial_equilibrium
 from .dynamics.integrator import SimulationError, advance, applied_generalized_forces
 from .dynamics.step import Workspace
@@ -76,29 +78,21 @@ def step_schedule(load, dt, post_impact_dt=None, kinematics_period=None):
     return ratio, grid * (math.floor(end / (grid * dt) + 1e-6) + 1)
 
 
-def rotation_to_quaternion(R):
-    """(x, y, z, w) of a rotation matrix (Shepperd's method, w >= 0)."""
-    t = np.trace(R)
-    if t > 0:
-        s = 2.0 * math.sqrt(1.0 + t)
-        q = ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s)
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        v = [0.0, 0.0, 0.0]
-        v[i] = 0.25 * s
-        v[j] = (R[j, i] + R[i, j]) / s
-        v[k] = (R[k, i] + R[i, k]) / s
-        w = (R[k, j] - R[j, k]) / s
-        q = (*v, w)
-    q = np.array(q)
-    return q if q[3] >= 0 else -q
+def rotations_to_quaternions(R) -> np.ndarray:
+    """(n, 4) quaternions (x, y, z, w), w >= 0, of (n, 3, 3) rotation matrices."""
+    R = np.ascontiguousarray(R, float).reshape(-1, 3, 3)
+    out = np.empty((R.shape[0], 4))
+    quaternions_from_rotations(R, out)
+    return out
 
 
 @dataclass(frozen=True)
 class Snapshot:
-    """Everything a publisher needs about the state at one instant (SI, world frame)."""
+    """Everything a publisher needs about the state at one instant (SI, world frame).
+
+    The element geometry (muscle paths, ligament ends, the impact point) is computed from q
+    when first asked for: most snapshots are published as poses and joint states only.
+    """
 
     t: float
     q: np.ndarray
@@ -109,10 +103,39 @@ class Snapshot:
     muscle_force: np.ndarray
     ligament_force: np.ndarray
     contact_force: np.ndarray
-    muscle_path_world: list
-    ligament_world: np.ndarray      # (n,2,3)
-    impact_point_world: np.ndarray
     impact_force_world: np.ndarray
+    model: object = field(repr=False, compare=False)
+    load_point: np.ndarray = field(repr=False, compare=False)   # head frame
+
+    @cached_property
+    def _kinematics(self):
+        return forward_kinematics(self.model, self.q)
+
+    @cached_property
+    def muscle_path_points(self) -> np.ndarray:
+        """(n, 3) every muscle path point, muscle after muscle (model.mus_path_start)."""
+        m = self.model
+        return point_positions(m, self._kinematics, m.mus_path_body, m.mus_path_point)
+
+    @cached_property
+    def muscle_path_world(self) -> list:
+        """One (k, 3) array of path points per muscle."""
+        points, start = self.muscle_path_points, self.model.mus_path_start
+        return [points[start[k]:start[k + 1]] for k in range(len(self.model.mus_names))]
+
+    @cached_property
+    def ligament_world(self) -> np.ndarray:
+        """(n, 2, 3) both attachment points of every ligament."""
+        m = self.model
+        if not len(m.lig_names):
+            return np.zeros((0, 2, 3))
+        return np.stack([point_positions(m, self._kinematics, m.lig_body[:, e], m.lig_point[:, e])
+                         for e in (0, 1)], axis=1)
+
+    @cached_property
+    def impact_point_world(self) -> np.ndarray:
+        kin = self._kinematics
+        return kin.origin[7] + kin.rotation[7] @ self.load_point
 
 
 @dataclass(frozen=True)
@@ -274,18 +297,10 @@ class Run:
         m, s = self.model, self.state
         ws = self._snapshot_workspace
         Q = applied_generalized_forces(m, s, self.load, ws)   # also leaves every force in ws
-        kin = forward_kinematics(m, s.q, s.qd)
-        start = m.mus_path_start
-        points = point_positions(m, kin, m.mus_path_body, m.mus_path_point)
-        paths = [points[start[k]:start[k + 1]] for k in range(len(m.mus_names))]
-        lig = np.stack([point_positions(m, kin, m.lig_body[:, 0], m.lig_point[:, 0]),
-                        point_positions(m, kin, m.lig_body[:, 1], m.lig_point[:, 1])], axis=1) \
-            if len(m.lig_names) else np.zeros((0, 2, 3))
-        point = kin.origin[7] + kin.rotation[7] @ (self.load.point if self.load is not None else np.zeros(3))
-        return Snapshot(s.time, s.q.copy(), s.qd.copy(), Q, kin.origin.copy(),
-                        np.array([rotation_to_quaternion(R) for R in kin.rotation]),
-                        ws.mus_force.copy(), ws.lig_force.copy(), ws.con_force.copy(), paths, lig,
-                        point, ws.load[:3].copy())
+        # evaluate() left the body rotations and origins of this state in the workspace
+        return Snapshot(s.time, s.q.copy(), s.qd.copy(), Q, ws.r.copy(), rotations_to_quaternions(ws.R),
+                        ws.mus_force.copy(), ws.lig_force.copy(), ws.con_force.copy(), ws.load[:3].copy(),
+                        m, self.load.point if self.load is not None else np.zeros(3))
 
     def signals(self):
         rec = self.record()

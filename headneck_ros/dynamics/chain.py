@@ -430,3 +430,29 @@ def inertial_wrenches(mass, inertia, R, w, acc, alpha, force, torque):
         for a in range(3):
             torque[i, a] = (Iw[a, 0] * alpha[i, 0] + Iw[a, 1] * alpha[i, 1] + Iw[a, 2] * alpha[i, 2]
                             + g[a])
+
+
+@njit(**JIT)
+def quaternions_from_rotations(R, out):
+    """out[i] = (x, y, z, w), w >= 0, of rotation matrix R[i] (Shepperd's method: the
+    extraction whose pivot 4 q_k^2 -- 1 + trace, 1 + R00 - R11 - R22, ... -- is largest)."""
+    for i in range(R.shape[0]):
+        r = R[i]
+        t0 = 1.0 + r[0, 0] + r[1, 1] + r[2, 2]
+        t1 = 1.0 + r[0, 0] - r[1, 1] - r[2, 2]
+        t2 = 1.0 - r[0, 0] + r[1, 1] - r[2, 2]
+        t3 = 1.0 - r[0, 0] - r[1, 1] + r[2, 2]
+        a, b, c = r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]
+        xy, xz, yz = r[0, 1] + r[1, 0], r[0, 2] + r[2, 0], r[1, 2] + r[2, 1]
+        if t0 >= t1 and t0 >= t2 and t0 >= t3:
+            x, y, z, w, t = a, b, c, t0, t0
+        elif t1 >= t2 and t1 >= t3:
+            x, y, z, w, t = t1, xy, xz, a, t1
+        elif t2 >= t3:
+            x, y, z, w, t = xy, t2, yz, b, t2
+        else:
+            x, y, z, w, t = xz, yz, t3, c, t3
+        k = 0.5 / np.sqrt(t)          # each candidate is 4 q_pivot q, and q_pivot = sqrt(t) / 2
+        if w < 0.0:
+            k = -k
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = k * x, k * y, k * z, k * w

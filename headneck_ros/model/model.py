@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections import namedtuple
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -119,8 +120,9 @@ class Model:
             "contacts": len(self.con_names),
         }
 
-    @property
+    @cached_property
     def kernel(self) -> KernelModel:
+        """The arrays the compiled step takes, in its order (built once: the model is immutable)."""
         return KernelModel(*(getattr(self, name) for name in KERNEL_FIELDS))
 
     def replace(self, **changes) -> "Model":
