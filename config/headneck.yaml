@@ -19,6 +19,7 @@
       publish_period: 0.001      # s, poses / joint states / markers
       kinematics_period: 0.0001  # s, head_accel / head_twist / applied_wrench (10 kHz)
       realtime_factor: 0.0       # 0 = as fast as possible; 1 = live; 0.01 = 100x slow motion
+      stream_delay: 0.2          # s of wall time from trigger to first message (paced runs)
     markers:
       max_rate: 30.0             # Hz of wall time, paced runs (0 = every publish period)
     record:

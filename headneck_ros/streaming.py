@@ -40,7 +40,8 @@ class ChunkStream:
     scheduled visualisation frames (0 = every chunk; the last chunk always is one).
     report_period: simulated seconds between running injury reports, computed on the producer
     thread and thinned so that they cost at most 1/report_cost_share of the wall time (they
-    are recomputed over the whole record). queue_chunks bounds how far the producer runs ahead.
+    are recomputed over the whole record). queue_chunks bounds how far the producer runs ahead;
+    late_tolerance is how late (wall s) a paced chunk may be before `behind` says so.
 
     After the iteration (or close()), `max_lag_s` is the largest delay of a paced chunk's
     handling past its wall deadline (None for unpaced streams), `error` the exception that
@@ -49,7 +50,7 @@ class ChunkStream:
 
     def __init__(self, run, duration: float, period: float, realtime_factor: float = 0.0,
                  marker_period: float = 0.0, report_period: float = 0.0, report_cost_share: float = 10.0,
-                 queue_chunks: int = 256):
+                 queue_chunks: int = 256, late_tolerance: float = 0.05):
         if not (duration > 0 and period > 0 and math.isfinite(duration) and math.isfinite(period)):
             raise ValueError(f"duration and period must be positive, got {duration!r}, {period!r}")
         if not (realtime_factor >= 0 and math.isfinite(realtime_factor)):
@@ -58,6 +59,7 @@ class ChunkStream:
         self.factor = float(realtime_factor)
         self.marker_period, self.report_period = float(marker_period), float(report_period)
         self.report_cost_share = float(report_cost_share)
+        self.late_tolerance = float(late_tolerance)
         self.n_chunks = max(1, int(math.ceil(self.duration / self.period - 1e-9)))
         self._queue = queue.Queue(maxsize=max(1, int(queue_chunks)))
         self._stop = threading.Event()
@@ -66,6 +68,7 @@ class ChunkStream:
         self.max_lag_s = None if self.factor == 0 else 0.0
         self.error = None
         self._pending_deadline = None
+        self._iterated = False
 
     # ------------------------------------------------------------------ producer
     def _t_end(self, k: int) -> float:
@@ -111,16 +114,30 @@ class ChunkStream:
         return None if self.factor == 0 else self.wall0 + t_end / self.factor
 
     def behind(self, item: StreamItem) -> bool:
-        """The consumer is more than one chunk late with this item (paced streams only)."""
+        """The consumer is more than late_tolerance wall seconds late with this item (paced
+        streams only): the moment to drop what is optional (visualisation frames)."""
         due = self.deadline(item.t_end)
-        return due is not None and time.monotonic() - due > self.period / self.factor
+        return due is not None and time.monotonic() - due > self.late_tolerance
 
-    def __iter__(self):
+    def start(self, delay: float = 0.0) -> float:
+        """Start the producer; a paced stream's clock starts `delay` wall seconds later (a
+        jitter buffer: the simulation runs that far ahead before the first chunk is due).
+        Returns the clock's start (time.monotonic). Iterating starts an unstarted stream."""
         if self._thread is not None:
-            raise RuntimeError("a ChunkStream can be iterated once")
-        self.wall0 = time.monotonic()
+            raise RuntimeError("a ChunkStream can be started once")
+        if not (delay >= 0 and math.isfinite(delay)):
+            raise ValueError(f"delay must be >= 0, got {delay!r}")
+        self.wall0 = time.monotonic() + (float(delay) if self.factor > 0 else 0.0)
         self._thread = threading.Thread(target=self._produce, name="headneck-producer", daemon=True)
         self._thread.start()
+        return self.wall0
+
+    def __iter__(self):
+        if self._thread is None:
+            self.start()
+        elif self._iterated:
+            raise RuntimeError("a ChunkStream can be iterated once")
+        self._iterated = True
         try:
             while True:
                 self._settle_lag()

@@ -23,6 +23,7 @@ import threading
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
+import numpy as np
 import yaml
 
 from .errors import BagError
@@ -212,19 +213,25 @@ class BagWriter:
 
     def write_many(self, topic: str, stamps_ns: Iterable[int], messages: Iterable) -> None:
         """Append CDR-serialised messages (in order) with their stamps; one lock for the batch."""
-        stamps, datas = [], []
-        for stamp_ns, cdr in zip(stamps_ns, messages, strict=True):
-            stamp_ns = int(stamp_ns) if not isinstance(stamp_ns, bool) and hasattr(stamp_ns, "__index__") \
-                else stamp_ns
-            if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int) or not (0 <= stamp_ns < 2**64):
-                raise BagError(f"message stamp must be a non-negative integer of nanoseconds, "
-                               f"got {stamp_ns!r}")
-            data = cdr if isinstance(cdr, bytes) else bytes(cdr)
+        if isinstance(stamps_ns, np.ndarray) and stamps_ns.dtype.kind in "iu":
+            stamps = stamps_ns.tolist()        # ints already: only the range is checked below
+        else:
+            stamps = list(stamps_ns)
+            for stamp_ns in stamps:
+                if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, (int, np.integer)):
+                    raise BagError(f"message stamp must be a non-negative integer of nanoseconds, "
+                                   f"got {stamp_ns!r}")
+            stamps = [int(v) for v in stamps]
+        datas = [cdr if isinstance(cdr, bytes) else bytes(cdr) for cdr in messages]
+        if len(datas) != len(stamps):
+            raise BagError(f"{len(stamps)} stamps for {len(datas)} messages on {topic}")
+        if stamps and not (0 <= min(stamps) and max(stamps) < 2**64):
+            raise BagError(f"message stamp must be a non-negative integer of nanoseconds below 2^64, "
+                           f"got {min(stamps)!r} .. {max(stamps)!r}")
+        for data in datas:
             if len(data) < 4 or data[0] != 0 or data[1] > 1:
                 raise BagError(f"message for {topic} is not CDR-encapsulated bytes "
                                f"(expected a 4-byte CDR header 00 00|01 .. ..)")
-            stamps.append(stamp_ns)
-            datas.append(data)
         if not stamps:
             return
         with self._lock:

@@ -99,15 +99,26 @@ class StreamEncoder:
         self.applied_wrench = FixedLayout(_stamped(WrenchStamped), _fill_wrench, 6)
         self.vertebra_poses = FixedLayout(make_poses, _fill_poses, 7 * n_bodies)
         self.joint_states = FixedLayout(make_joints, fill_joints, 3 * n)
+        # header + two Vector3: the three kinematic types serialise to the same bytes
+        self._kinematics_share_a_layout = all(
+            layout.same_layout(self.head_accel) for layout in (self.head_twist, self.applied_wrench))
 
     def kinematics(self, chunk, start_ns: int):
         """(stamps_ns, {topic: [serialised message per sample]}) of a chunk's kinematic samples."""
         stamps = stamps_ns(start_ns, chunk.t)
-        return stamps, {
-            "head_accel": self.head_accel.pack(stamps, np.hstack([chunk.head_accel, chunk.head_alpha])),
-            "head_twist": self.head_twist.pack(stamps, np.hstack([chunk.head_velocity, chunk.head_omega])),
-            "applied_wrench": self.applied_wrench.pack(stamps, np.hstack([chunk.force, chunk.torque])),
-        }
+        n = stamps.size
+        columns = ((chunk.head_accel, chunk.head_alpha), (chunk.head_velocity, chunk.head_omega),
+                   (chunk.force, chunk.torque))
+        if self._kinematics_share_a_layout:   # one batch for the three topics
+            values = np.empty((3 * n, 6))
+            for k, (linear, angular) in enumerate(columns):
+                values[k * n:(k + 1) * n, :3], values[k * n:(k + 1) * n, 3:] = linear, angular
+            packed = self.head_accel.pack(np.tile(stamps, 3), values)
+            parts = (packed[:n], packed[n:2 * n], packed[2 * n:])
+        else:
+            parts = [layout.pack(stamps, np.hstack(pair)) for layout, pair in
+                     zip((self.head_accel, self.head_twist, self.applied_wrench), columns)]
+        return stamps, dict(zip(("head_accel", "head_twist", "applied_wrench"), parts))
 
     def state(self, snapshot, start_ns: int):
         """(stamp_ns, vertebra_poses bytes, joint_states bytes) of one snapshot."""

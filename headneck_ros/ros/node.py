@@ -40,7 +40,7 @@ NODE_NAME = "headneck_sim"
 # recomputing the report over the growing record costs at most 1/RUNNING_METRICS_COST_SHARE of
 # the wall time (streaming.ChunkStream), and the final report at the end.
 RUNNING_METRICS_PERIOD = 0.005
-RUNNING_METRICS_COST_SHARE = 10.0
+RUNNING_METRICS_COST_SHARE = 20.0
 STREAM_DEPTH = 20000          # kinematics arrive in bursts; reliable keep-last must not drop them
 
 _TYPES = {  # topic -> (message class, ROS type name)
@@ -105,6 +105,10 @@ class HeadneckSimNode(Node):
         self.sim = None
         self._build_simulator()
         self.markers = MarkerBuilder(self.model)
+        self._recorder = None        # recording.process.RecorderProcess
+        if self.get_parameter("record.enabled").value:
+            from headneck_ros.recording.process import RecorderProcess
+            self._recorder = RecorderProcess()
         self.encoder = conversions.StreamEncoder(self.model.coordinate_names, len(self.model.body_names))
         self.urdf = generate_urdf(self.model)
 
@@ -125,6 +129,12 @@ class HeadneckSimNode(Node):
         self.create_timer(0.02, self._check_command_window,
                           callback_group=MutuallyExclusiveCallbackGroup())
         self.get_logger().info(f"ready: {self.model.counts}")
+
+    def destroy_node(self):
+        if self._recorder is not None:
+            self._recorder.shutdown()
+            self._recorder = None
+        super().destroy_node()
 
     # ------------------------------------------------------------------ parameters
     def values(self) -> dict:
@@ -309,44 +319,52 @@ class HeadneckSimNode(Node):
         if values["muscles.co_contraction"] != self._sim_co_contraction:
             self._build_simulator()
         self._run_seq += 1
-        start_ns = time.time_ns()
-        run_id = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime(start_ns / 1e9)) + \
-            f"_{os.getpid()}_{self._run_seq:03d}_{kind}"
+        run_id = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()) + f"_{os.getpid()}_{self._run_seq:03d}_{kind}"
         duration = float(values["sim.duration"])
         factor = float(values["sim.realtime_factor"])
         max_rate = float(values["markers.max_rate"])
-        bag = self._open_bag(run_id, start_ns, impact) if values["record.enabled"] else None
+        bag = self._open_bag(run_id, impact) if values["record.enabled"] else None
         log.info(f"run {run_id}: {kind}, {duration * 1e3:.3f} ms simulated"
                  + (f", bag {bag.directory}" if bag else ""))
         emitter = _Emitter(self, bag)
         wall0 = time.monotonic()
         markers_dropped = 0
         error, complete, run, metrics, stream = None, False, None, None, None
+        start_ns = time.time_ns()
         try:
-            if bag is not None:
-                emitter.emit("robot_description", String(data=self.urdf), start_ns)
             run = self.sim.start(load, dt=float(values["sim.dt"]),
                                  kinematics_period=float(values["sim.kinematics_period"]),
                                  post_impact_dt=float(values["sim.post_impact_dt"]) or None)
-            self._emit_state(emitter, run.snapshot(), start_ns)   # the initial posture at t = 0
+            initial = run.snapshot()
             stream = ChunkStream(run, duration, float(values["sim.publish_period"]), factor,
                                  marker_period=factor / max_rate if factor > 0 and max_rate > 0 else 0.0,
                                  report_period=RUNNING_METRICS_PERIOD,
                                  report_cost_share=RUNNING_METRICS_COST_SHARE)
+            # stamps are wall time: simulated time t is due at the stream clock's start + t / factor
+            clock = stream.start(float(values["sim.stream_delay"]))
+            start_ns = time.time_ns() + int(round((clock - time.monotonic()) * 1e9))
+            if bag is not None:
+                bag.set_custom_data(START_KEY, str(start_ns))
+            if factor > 0:
+                time.sleep(max(0.0, clock - time.monotonic()))
+            if bag is not None:
+                emitter.emit("robot_description", String(data=self.urdf), start_ns)
+            self._emit_state(emitter, initial, start_ns)   # the initial posture at t = 0
             for item in stream:
                 if self._stop.is_set():
                     raise RunAborted("interrupted (signal or shutdown)")
                 stamps, kinematics = self.encoder.kinematics(item.chunk, start_ns)
                 for topic, messages in kinematics.items():
                     emitter.emit_many(topic, stamps, messages)
-                # a paced run that is late drops marker frames (visualisation only, ~5 ms each
-                # to serialise), never the physics topics
+                # a paced run that is late drops marker frames (visualisation only), never the
+                # physics topics
                 markers = item.markers and (item.last or not stream.behind(item))
                 markers_dropped += item.markers and not markers
                 snap_ns = self._emit_state(emitter, item.chunk.snapshot, start_ns, markers=markers)
                 if item.report is not None:
                     emitter.emit_stamped("injury_metrics", diagnostics.metrics_array(
                         item.report, snap_ns, final=False, pacing=(factor, stream.max_lag_s)))
+                emitter.flush()
             complete = True
         except RunAborted as exc:
             error = str(exc)
@@ -369,7 +387,11 @@ class HeadneckSimNode(Node):
                 error = (error + "; " if error else "") + f"final metrics: {type(exc).__name__}: {exc}"
                 complete = False
             if bag is not None:
-                bag.close(complete=complete, reason=error)
+                try:
+                    bag.close(complete=complete, reason=error)
+                except Exception as exc:   # the recording failed (disk full, recorder gone)
+                    complete = False
+                    error = (error + "; " if error else "") + f"recording: {exc}"
         bag_path = str(bag.directory) if bag is not None else None
         result = {
             "run_id": run_id, "kind": kind, "impact": impact, "complete": complete, "error": error,
@@ -395,16 +417,18 @@ class HeadneckSimNode(Node):
         emitter.emit_many("vertebra_poses", (snap_ns,), (poses,))
         emitter.emit_many("joint_states", (snap_ns,), (joints,))
         if markers:
-            emitter.emit("markers", self.markers.build(snap, start_ns), snap_ns)
+            emitter.emit_many("markers", (snap_ns,), (self.markers.serialize(snap, start_ns),))
         return snap_ns
 
-    def _open_bag(self, run_id, start_ns, impact):
-        from headneck_ros.recording import BagWriter
+    def _open_bag(self, run_id, impact):
+        """A bag written by the recorder process (started, or restarted if it died, here)."""
+        from headneck_ros.recording.process import RecorderProcess
         from headneck_ros.recording.qos import qos_from_rclpy
+        if self._recorder is None or not self._recorder.alive:
+            self._recorder = RecorderProcess()
         directory = os.path.join(self.get_parameter("record.directory").value, f"headneck_{run_id}")
-        bag = BagWriter(directory, custom_data={"headneck_ros.run_id": run_id,
-                                                "headneck_ros.impact": impact,
-                                                START_KEY: str(start_ns)})
+        bag = self._recorder.open(directory, custom_data={"headneck_ros.run_id": run_id,
+                                                          "headneck_ros.impact": impact})
         for topic, (_cls, type_name) in _TYPES.items():
             bag.add_topic(self.topic_names[topic], type_name, qos_from_rclpy(self.pubs[topic].qos_profile))
         return bag
@@ -428,6 +452,11 @@ class _Emitter:
         if self.bag is not None:
             self.bag.write_many(self.node.topic_names[topic], stamps_ns, messages)
         self.counts[topic] = self.counts.get(topic, 0) + len(messages)
+
+    def flush(self):
+        """Hand what was recorded since the last flush to the recorder process."""
+        if self.bag is not None:
+            self.bag.flush()
 
     def emit_stamped(self, topic: str, msg):
         self.emit(topic, msg, conversions.stamp_ns(msg.header.stamp))

@@ -57,6 +57,10 @@ PARAMETERS = (
     ParamSpec("sim.realtime_factor", "double", 0.0,
               "0 = as fast as possible; otherwise publish paced to wall time x factor "
               "(e.g. 0.01 = slow motion)", 0.0, 100.0),
+    ParamSpec("sim.stream_delay", "double", 0.2,
+              "paced runs: wall-clock seconds from the trigger to the first message, during which "
+              "the simulation runs ahead (a jitter buffer for the slower first 0.2 s of a response)",
+              0.0, 10.0),
     ParamSpec("markers.max_rate", "double", 30.0,
               "paced runs publish ~/markers at most this many times per wall-clock second "
               "(0 = at every sim.publish_period); unpaced runs publish them every publish period",
