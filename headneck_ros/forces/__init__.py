@@ -1,4 +1,8 @@
 """Pointwise force laws (numba-compiled): discs, ligaments, Hill muscles, contacts (SPEC §2)."""
+from headneck_ros.kernel_cache import ensure_consistent
+
+ensure_consistent()
+
 from headneck_ros.forces.contacts import (CONTACT_MIN_IMPACT_SPEED, contact_normal_force,
                                           sphere_plane_penetration)
 from headneck_ros.forces.discs import disc_generalized_force
