@@ -278,10 +278,12 @@ def exp_kernel(x):
 # line damping c = Fel C / l0 of up to ~1e6 N s/m; with the light upper vertebrae the explicit
 # step then needs dt * c * G < 2 (G = J M^-1 J^T, the inverse effective mass along the line),
 # which dt = 5 µs violates in the frontal and lateral runs. For the ligaments with
-# dt c G > DAMP_SELECT the velocity update is made linearly implicit in their damping:
+# dt c G > DAMP_SELECT (a quarter of that limit: explicit below it is stable and, measured
+# against the converged run, as accurate; 0.1 made the 20 µs step ~25 % slower for nothing)
+# the velocity update is made linearly implicit in their damping:
 # (M + dt J^T C J) dV = dt W, solved in the free-body coordinates (M block diagonal) with the
 # Woodbury identity: dA = -M^-1 J^T (1/(dt C) + J M^-1 J^T)^-1 J A.
-DAMP_SELECT = 0.1
+DAMP_SELECT = 0.5
 DAMP_MAX = 48
 
 
