@@ -56,8 +56,9 @@ def test_state_encoding_carries_the_snapshot(encoder, simulator, full_model):
     from sensor_msgs.msg import JointState
     run = simulator.start(scenario_load("frontal"))
     snap = run.advance(3e-4).snapshot
-    stamp, poses, joints = encoder.state(snap, 10**18)
-    assert stamp == 10**18 + 300_000
+    state = encoder.state(snap, 10**18)
+    assert [packed.stamps.tolist() for packed in state.values()] == [[10**18 + 300_000]] * 2
+    (poses,), (joints,) = state["vertebra_poses"].messages(), state["joint_states"].messages()
     p = deserialize_message(poses, PoseArray)
     j = deserialize_message(joints, JointState)
     assert [q.position.x for q in p.poses] == snap.body_position[:, 0].tolist()
@@ -77,7 +78,8 @@ def test_kinematics_of_a_chunk_carry_its_samples_on_the_three_topics(encoder, si
     from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
     from headneck_ros.impact import scenario_load
     chunk = simulator.start(scenario_load("frontal"), kinematics_period=1e-4).advance(1e-3)
-    stamps, packed = encoder.kinematics(chunk, 5 * 10**18)
+    packed = {topic: batch.messages() for topic, batch in encoder.kinematics(chunk, 5 * 10**18).items()}
+    stamps = encoder.kinematics(chunk, 5 * 10**18)["head_twist"].stamps
     assert stamps.tolist() == (5 * 10**18 + np.round(chunk.t * 1e9).astype(np.int64)).tolist()
     for k in range(len(stamps)):
         a = deserialize_message(packed["head_accel"][k], AccelStamped)
@@ -99,7 +101,8 @@ def test_packed_markers_are_the_marker_array_of_the_snapshot(full_model, simulat
     run = simulator.start(scenario_load("frontal"))
     for t_end, arrow_action in ((3e-4, Marker.ADD), (1e-3, Marker.DELETE)):
         snap = run.advance(t_end).snapshot
-        msg = deserialize_message(builder.serialize(snap, 10**18), MarkerArray)
+        (data,) = builder.serialize(snap, 10**18).messages()
+        msg = deserialize_message(data, MarkerArray)
         assert msg == builder.build(snap, 10**18)
         by_ns = {}
         for m in msg.markers:

@@ -97,7 +97,10 @@ def _serve(inbox: Connection, outbox: Connection) -> None:
                     bag.set_custom_data(*args)
                 elif op == "write":
                     for topic, stamps, blob, ends in args:
-                        ends = np.frombuffer(ends, np.int64).tolist()
+                        if isinstance(ends, int):         # messages of one size
+                            ends = list(range(ends, len(blob) + 1, ends))
+                        else:
+                            ends = np.frombuffer(ends, np.int64).tolist()
                         bag.write_many(topic, np.frombuffer(stamps, np.int64),
                                        [blob[a:b] for a, b in zip([0] + ends[:-1], ends)])
             except Exception as exc:
@@ -217,6 +220,12 @@ class RemoteBag:
         if datas:
             ends = np.cumsum([len(d) for d in datas], dtype=np.int64)
             self._pending.append((topic, stamps.tobytes(), b"".join(datas), ends.tobytes()))
+
+    def write_packed(self, topic: str, packed) -> None:
+        """Record a batch of equal-size messages (ros.packing.Packed: stamps, blob, size)."""
+        if len(packed):
+            self._pending.append((topic, np.asarray(packed.stamps, np.int64).tobytes(), bytes(packed.blob),
+                                  int(packed.size)))
 
     def flush(self) -> None:
         if self._pending:

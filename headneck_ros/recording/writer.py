@@ -260,6 +260,10 @@ class BagWriter:
             if exc is not None:
                 raise exc
 
+    def write_packed(self, topic: str, packed) -> None:
+        """Append a batch of equal-size messages (an object with stamps, blob, size, messages())."""
+        self.write_many(topic, packed.stamps, packed.messages())
+
     # ---------------------------------------------------------------- closing
     def close(self, complete: bool = True, reason: str | None = None) -> bool:
         """Finish the MCAP file and write the final ``metadata.yaml``; idempotent.

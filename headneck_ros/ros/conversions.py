@@ -103,8 +103,8 @@ class StreamEncoder:
         self._kinematics_share_a_layout = all(
             layout.same_layout(self.head_accel) for layout in (self.head_twist, self.applied_wrench))
 
-    def kinematics(self, chunk, start_ns: int):
-        """(stamps_ns, {topic: [serialised message per sample]}) of a chunk's kinematic samples."""
+    def kinematics(self, chunk, start_ns: int) -> dict:
+        """{topic: packing.Packed} of a chunk's kinematic samples (one message per sample)."""
         stamps = stamps_ns(start_ns, chunk.t)
         n = stamps.size
         columns = ((chunk.head_accel, chunk.head_alpha), (chunk.head_velocity, chunk.head_omega),
@@ -113,21 +113,21 @@ class StreamEncoder:
             values = np.empty((3 * n, 6))
             for k, (linear, angular) in enumerate(columns):
                 values[k * n:(k + 1) * n, :3], values[k * n:(k + 1) * n, 3:] = linear, angular
-            packed = self.head_accel.pack(np.tile(stamps, 3), values)
-            parts = (packed[:n], packed[n:2 * n], packed[2 * n:])
+            batch = self.head_accel.pack_batch(np.tile(stamps, 3), values)
+            parts = [batch.part(k * n, (k + 1) * n) for k in range(3)]
         else:
-            parts = [layout.pack(stamps, np.hstack(pair)) for layout, pair in
+            parts = [layout.pack_batch(stamps, np.hstack(pair)) for layout, pair in
                      zip((self.head_accel, self.head_twist, self.applied_wrench), columns)]
-        return stamps, dict(zip(("head_accel", "head_twist", "applied_wrench"), parts))
+        return dict(zip(("head_accel", "head_twist", "applied_wrench"), parts))
 
-    def state(self, snapshot, start_ns: int):
-        """(stamp_ns, vertebra_poses bytes, joint_states bytes) of one snapshot."""
+    def state(self, snapshot, start_ns: int) -> dict:
+        """{topic: packing.Packed} of one snapshot: vertebra_poses and joint_states."""
         stamp = stamps_ns(start_ns, [snapshot.t])
         poses = np.hstack([np.asarray(snapshot.body_position, float),
                            np.asarray(snapshot.body_quaternion, float)]).reshape(1, -1)
         joints = np.concatenate([snapshot.q, snapshot.qd, snapshot.generalized_force]).reshape(1, -1)
-        return (int(stamp[0]), self.vertebra_poses.pack(stamp, poses)[0],
-                self.joint_states.pack(stamp, joints)[0])
+        return {"vertebra_poses": self.vertebra_poses.pack_batch(stamp, poses),
+                "joint_states": self.joint_states.pack_batch(stamp, joints)}
 
 
 # --------------------------------------------------------------------------- wrench commands

@@ -182,11 +182,11 @@ class MarkerBuilder:
                                   np.repeat(ligament, 2, axis=0).reshape(-1)])
         return shown, np.concatenate(parts), colours
 
-    def serialize(self, snapshot, start_ns: int) -> bytes:
-        """The CDR bytes of the snapshot's MarkerArray, stamped start_ns + t."""
+    def serialize(self, snapshot, start_ns: int):
+        """The snapshot's MarkerArray, stamped start_ns + t, serialised (a packing.Packed of one)."""
         from .conversions import stamps_ns
         shown, values, colours = self._values(snapshot)
-        return self.layouts[shown].pack_blob(stamps_ns(start_ns, [snapshot.t]), values[None, :], colours[None, :])
+        return self.layouts[shown].pack_batch(stamps_ns(start_ns, [snapshot.t]), values[None, :], colours[None, :])
 
     def build(self, snapshot, start_ns: int) -> MarkerArray:
         """The same MarkerArray as a message object."""

@@ -353,9 +353,8 @@ class HeadneckSimNode(Node):
             for item in stream:
                 if self._stop.is_set():
                     raise RunAborted("interrupted (signal or shutdown)")
-                stamps, kinematics = self.encoder.kinematics(item.chunk, start_ns)
-                for topic, messages in kinematics.items():
-                    emitter.emit_many(topic, stamps, messages)
+                for topic, packed in self.encoder.kinematics(item.chunk, start_ns).items():
+                    emitter.emit_packed(topic, packed)
                 # a paced run that is late drops marker frames (visualisation only), never the
                 # physics topics
                 markers = item.markers and (item.last or not stream.behind(item))
@@ -413,12 +412,11 @@ class HeadneckSimNode(Node):
     def _emit_state(self, emitter, snap, start_ns, markers: bool = True) -> int:
         """vertebra_poses, joint_states and (unless told not to) markers of one snapshot;
         returns its stamp (ns)."""
-        snap_ns, poses, joints = self.encoder.state(snap, start_ns)
-        emitter.emit_many("vertebra_poses", (snap_ns,), (poses,))
-        emitter.emit_many("joint_states", (snap_ns,), (joints,))
+        for topic, packed in self.encoder.state(snap, start_ns).items():
+            emitter.emit_packed(topic, packed)
         if markers:
-            emitter.emit_many("markers", (snap_ns,), (self.markers.serialize(snap, start_ns),))
-        return snap_ns
+            emitter.emit_packed("markers", self.markers.serialize(snap, start_ns))
+        return int(packed.stamps[0])
 
     def _open_bag(self, run_id, impact):
         """A bag written by the recorder process (started, or restarted if it died, here)."""
@@ -442,16 +440,20 @@ class _Emitter:
         self.counts = {}
 
     def emit(self, topic: str, msg, stamp_ns: int):
-        self.emit_many(topic, (stamp_ns,), (serialize_message(msg),))
+        data = serialize_message(msg)
+        self.node.pubs[topic].publish(data)
+        if self.bag is not None:
+            self.bag.write(self.node.topic_names[topic], stamp_ns, data)
+        self.counts[topic] = self.counts.get(topic, 0) + 1
 
-    def emit_many(self, topic: str, stamps_ns, messages):
-        """Publish already serialised messages in order and record them with their stamps."""
+    def emit_packed(self, topic: str, packed):
+        """Publish a packing.Packed batch in order and record it with its stamps."""
         publish = self.node.pubs[topic].publish
-        for data in messages:
+        for data in packed.messages():
             publish(data)
         if self.bag is not None:
-            self.bag.write_many(self.node.topic_names[topic], stamps_ns, messages)
-        self.counts[topic] = self.counts.get(topic, 0) + len(messages)
+            self.bag.write_packed(self.node.topic_names[topic], packed)
+        self.counts[topic] = self.counts.get(topic, 0) + len(packed)
 
     def flush(self):
         """Hand what was recorded since the last flush to the recorder process."""

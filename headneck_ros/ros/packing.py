@@ -16,6 +16,7 @@ import itertools
 import os
 import sys
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -106,6 +107,24 @@ def _own_header(msg):
     return [msg.header]
 
 
+@dataclass(frozen=True)
+class Packed:
+    """n serialised messages of `size` bytes each, back to back in `blob`, with their stamps."""
+
+    stamps: np.ndarray     # (n,) int64 ns
+    blob: bytes
+    size: int
+
+    def __len__(self) -> int:
+        return int(self.stamps.size)
+
+    def messages(self) -> list[bytes]:
+        return [self.blob[i:i + self.size] for i in range(0, len(self.blob), self.size)]
+
+    def part(self, start: int, stop: int) -> "Packed":
+        return Packed(self.stamps[start:stop], self.blob[start * self.size:stop * self.size], self.size)
+
+
 class FixedLayout:
     """Serialise batches of one message type whose layout does not depend on its values.
 
@@ -172,9 +191,9 @@ class FixedLayout:
             header.stamp.sec, header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         return msg
 
-    def pack_blob(self, stamps_ns, values, values32=None) -> bytes:
+    def pack_batch(self, stamps_ns, values, values32=None) -> Packed:
         """The serialised messages for stamps_ns (n,), values (n, n_values) and values32
-        (n, n_float32), back to back (each `size` bytes)."""
+        (n, n_float32)."""
         stamps = np.asarray(stamps_ns, np.int64).reshape(-1)
         n = stamps.size
         if n and stamps.min() < 0:
@@ -190,9 +209,8 @@ class FixedLayout:
         words = words.view("<u4")
         words[:, self.sec_index] = sec[:, None]
         words[:, self.nsec_index] = nsec[:, None]
-        return buf.tobytes()
+        return Packed(stamps, buf.tobytes(), self.size)
 
     def pack(self, stamps_ns, values, values32=None) -> list[bytes]:
-        """The serialised messages of pack_blob, one bytes object each, in order."""
-        blob, size = self.pack_blob(stamps_ns, values, values32), self.size
-        return [blob[i:i + size] for i in range(0, len(blob), size)]
+        """The serialised messages of pack_batch, one bytes object each, in order."""
+        return self.pack_batch(stamps_ns, values, values32).messages()
