@@ -16,7 +16,7 @@
       duration: 0.05             # s of simulated time per run
       dt: 0.000005               # s, integration step while the impact load acts
       post_impact_dt: 0.00002    # s, step once the load is over (0 = dt throughout)
-      publish_period: 0.001      # s, poses / joint states / markers
+      publish_period: 0.002      # s, poses / joint states / markers (500 Hz)
       kinematics_period: 0.0001  # s, head_accel / head_twist / applied_wrench (10 kHz)
       realtime_factor: 0.0       # 0 = as fast as possible; 1 = live; 0.01 = 100x slow motion
       stream_delay: 0.2          # s of wall time from trigger to first message (paced runs)

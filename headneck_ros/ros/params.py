@@ -48,7 +48,7 @@ PARAMETERS = (
               "integration step once the impact load is over, s (a multiple of sim.dt; "
               "0 = sim.dt throughout). 2e-5 keeps every metric within 0.5 % of the converged "
               "run and streams ~2x faster than real time", 0.0, 1.0e-4),
-    ParamSpec("sim.publish_period", "double", 1.0e-3,
+    ParamSpec("sim.publish_period", "double", 2.0e-3,
               "simulated-time period of poses, joint states and markers, s "
               "(a multiple of sim.kinematics_period)", 1.0e-6, 1.0),
     ParamSpec("sim.kinematics_period", "double", 1.0e-4,
