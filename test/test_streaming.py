@@ -73,3 +73,31 @@ def test_invalid_stream_parameters_are_refused(simulator):
                 dict(duration=1e-2, period=1e-3, realtime_factor=float("nan"))):
         with pytest.raises(ValueError):
             ChunkStream(run, **bad)
+
+
+def test_a_start_delay_shifts_every_deadline_and_lets_the_producer_run_ahead(simulator):
+    run = simulator.start(scenario_load("frontal"), kinematics_period=1e-4)
+    factor, delay = 0.1, 0.15
+    stream = ChunkStream(run, 2e-3, 1e-3, realtime_factor=factor)
+    began = time.monotonic()
+    clock = stream.start(delay)
+    assert clock == pytest.approx(began + delay, abs=0.01)
+    time.sleep(delay)
+    assert run.time == pytest.approx(2e-3)          # computed while the stream waited
+    handed = [(item.t_end, time.monotonic()) for item in stream]
+    for t_end, wall in handed:
+        assert wall >= clock + t_end / factor - 1e-6
+    with pytest.raises(RuntimeError):
+        stream.start()
+
+
+def test_behind_means_later_than_the_tolerance(simulator):
+    run = simulator.start(scenario_load("frontal"), kinematics_period=1e-4)
+    stream = ChunkStream(run, 3e-3, 1e-3, realtime_factor=1.0, late_tolerance=0.05)
+    verdicts = []
+    for item in stream:
+        verdicts.append(stream.behind(item))
+        if item.index == 0:
+            time.sleep(0.08)       # the consumer stalls: the next chunk is handed out 0.07 s late
+    assert verdicts[0] is False and verdicts[1] is True
+    assert stream.max_lag_s >= 0.07

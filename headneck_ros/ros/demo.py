@@ -43,12 +43,15 @@ def _format_value(value) -> str:
     return str(value)
 
 
-def call_trigger(timeout: float, node_process=None, service: str = SERVICE) -> dict:
-    """Wait for the service, call it once, return the decoded JSON response (rclpy initialised)."""
+def call_trigger(timeout: float, node_process=None, service: str = SERVICE, client_node=None) -> dict:
+    """Wait for the service, call it once, return the decoded JSON response (rclpy initialised).
+    client_node: the node to call from (and spin meanwhile); default a temporary one."""
     import rclpy
     from std_srvs.srv import Trigger
 
-    client_node = rclpy.create_node("headneck_demo_client")
+    own_node = client_node is None
+    if own_node:
+        client_node = rclpy.create_node("headneck_demo_client")
     try:
         client = client_node.create_client(Trigger, service)
         deadline = time.monotonic() + timeout
@@ -73,7 +76,53 @@ def call_trigger(timeout: float, node_process=None, service: str = SERVICE) -> d
         result["success"] = bool(response.success)
         return result
     finally:
-        client_node.destroy_node()
+        if own_node:
+            client_node.destroy_node()
+
+
+WATCHED = ("joint_states", "vertebra_poses", "markers", "injury_metrics")
+
+
+class Watcher:
+    """Raw subscriptions to the node's state topics: when each message arrived (wall clock)
+    and its header stamp, read from the CDR bytes (a std_msgs/Header opens every one of them;
+    a MarkerArray's first marker's header follows the sequence length)."""
+
+    def __init__(self, node, namespace: str = "/headneck_sim"):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseArray
+        from sensor_msgs.msg import JointState
+        from visualization_msgs.msg import MarkerArray
+        types = {"joint_states": JointState, "vertebra_poses": PoseArray, "markers": MarkerArray,
+                 "injury_metrics": DiagnosticArray}
+        self.arrivals = {topic: [] for topic in WATCHED}
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        for topic in WATCHED:
+            node.create_subscription(types[topic], f"{namespace}/{topic}",
+                                     lambda data, t=topic: self._on(t, data), qos, raw=True)
+
+    def _on(self, topic, data):
+        offset = 8 if topic == "markers" else 4      # after the encapsulation (+ sequence length)
+        sec = int.from_bytes(data[offset:offset + 4], "little")
+        nsec = int.from_bytes(data[offset + 4:offset + 8], "little")
+        self.arrivals[topic].append((time.time_ns(), sec * 1_000_000_000 + nsec))
+
+    def summary(self, factor: float) -> str:
+        """Counts, and for paced runs how late each message arrived after its due time
+        (run start + (stamp - run start) / factor; the run start is the first joint state)."""
+        lines = []
+        states = self.arrivals["joint_states"]
+        start = min(s for _, s in states) if states else None
+        for topic in WATCHED:
+            got = self.arrivals[topic]
+            text = f"  {topic:<15s}{len(got):6d} received"
+            if got and factor > 0 and start is not None and topic != "injury_metrics":
+                late = sorted((arrival - (start + (stamp - start) / factor)) * 1e-9 for arrival, stamp in got)
+                text += (f", arrival after the due wall time: median {1e3 * late[len(late) // 2]:.1f} ms, "
+                         f"max {1e3 * late[-1]:.1f} ms")
+            lines.append(text)
+        return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -90,6 +139,9 @@ def main(argv=None) -> int:
                         help="extra node parameter, e.g. -p sim.realtime_factor:=0.1")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds to wait for the run")
     parser.add_argument("--json", default=None, help="also write the response JSON here")
+    parser.add_argument("--watch", action="store_true",
+                        help="subscribe to the state topics over DDS and report how late (paced "
+                             "runs) their messages arrived after their due wall time")
     args = parser.parse_args(argv)
 
     overrides = {"impact.site": args.site}
@@ -107,12 +159,20 @@ def main(argv=None) -> int:
     process = subprocess.Popen(node_command(args.params_file, overrides))
     rclpy.init(args=["headneck_demo"])
     code = 0
+    client_node = rclpy.create_node("headneck_demo_client")
+    watcher = Watcher(client_node) if args.watch else None
     try:
-        result = call_trigger(args.timeout, process)
+        result = call_trigger(args.timeout, process, client_node=client_node)
+        if watcher is not None:
+            drain_until = time.monotonic() + 1.0
+            while time.monotonic() < drain_until:
+                rclpy.spin_once(client_node, timeout_sec=0.05)
         if args.json:
             with open(args.json, "w", encoding="utf-8") as handle:
                 json.dump(result, handle, indent=2)
         print(render_result(result))
+        if watcher is not None:
+            print("watched over DDS:\n" + watcher.summary(float(result.get("realtime_factor") or 0.0)))
         code = 0 if result["success"] else 1
     except (RuntimeError, TimeoutError) as exc:
         print(f"headneck demo: {exc}", file=sys.stderr)
@@ -120,6 +180,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         code = 130
     finally:
+        client_node.destroy_node()
         rclpy.try_shutdown()
         stop_node(process)
     return code
