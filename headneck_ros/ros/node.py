@@ -126,8 +126,11 @@ class HeadneckSimNode(Node):
                                  QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                                             reliability=ReliabilityPolicy.RELIABLE),
                                  callback_group=MutuallyExclusiveCallbackGroup())
-        self.create_timer(0.02, self._check_command_window,
-                          callback_group=MutuallyExclusiveCallbackGroup())
+        # runs only while a command is being collected: every wake of the executor costs a few
+        # ms of GIL-holding Python, which a 50 Hz timer took from a live run
+        self._window_timer = self.create_timer(0.02, self._check_command_window,
+                                               callback_group=MutuallyExclusiveCallbackGroup())
+        self._window_timer.cancel()
         self.get_logger().info(f"ready: {self.model.counts}")
 
     def destroy_node(self):
@@ -251,6 +254,7 @@ class HeadneckSimNode(Node):
                 return
             if self._collector is None:
                 self._collector = conversions.CommandCollector()
+                self._window_timer.reset()
                 log.info("~/impact_wrench: collecting a command")
             try:
                 self._collector.add(sample, time.monotonic())
@@ -260,12 +264,16 @@ class HeadneckSimNode(Node):
     def _check_command_window(self):
         with self._lock:
             collector = self._collector
-            if collector is None or self._busy is not None or self._stop.is_set():
+            if collector is None:
+                self._window_timer.cancel()
+                return
+            if self._busy is not None or self._stop.is_set():
                 return
             window = float(self.get_parameter("command.window").value)
             if time.monotonic() - collector.last_arrival < window:
                 return
             self._collector = None
+            self._window_timer.cancel()
             self._busy = "a command run is in progress"
         try:
             from headneck_ros.impact import ImpactLoad
