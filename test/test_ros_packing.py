@@ -123,3 +123,11 @@ def test_packed_markers_are_the_marker_array_of_the_snapshot(full_model, simulat
         assert arrow.action == arrow_action
     # the point clouds of the bones travel unchanged (body frame)
     assert len(by_ns["bones"]) == 9 and all(len(m.points) > 50 for m in by_ns["bones"])
+
+
+def test_the_three_kinematic_types_share_one_layout(encoder):
+    # header + two Vector3 each: one batch serves the three topics (see StreamEncoder.kinematics)
+    assert encoder.head_twist.same_layout(encoder.head_accel)
+    assert encoder.applied_wrench.same_layout(encoder.head_accel)
+    assert encoder._kinematics_share_a_layout
+    assert not encoder.vertebra_poses.same_layout(encoder.head_accel)

@@ -178,9 +178,12 @@ class FixedLayout:
 
     def same_layout(self, other: "FixedLayout") -> bool:
         """Both pack the same numbers to the same bytes (so one batch can serve both types)."""
-        return (self.size == other.size and np.array_equal(self.template, other.template)
-                and all(np.array_equal(getattr(self, k), getattr(other, k))
-                        for k in ("value_index", "value32_index", "sec_index", "nsec_index")))
+        if self.size != other.size or not all(
+                np.array_equal(getattr(self, k), getattr(other, k))
+                for k in ("value_index", "value32_index", "sec_index", "nsec_index")):
+            return False
+        fixed = ~self._value_bytes()           # the templates' sentinels differ by design
+        return bool(np.array_equal(self.template[fixed], other.template[fixed]))
 
     def message(self, stamp_ns: int, values, values32=None) -> object:
         """One message object (for callers that want objects, and for tests)."""
