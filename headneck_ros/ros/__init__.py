@@ -6,10 +6,12 @@
   (every sim.kinematics_period), `~/vertebra_poses`, `~/joint_states`, `~/markers` (every
   sim.publish_period, plus the initial posture at t = 0), `~/injury_metrics` (running maxima
   every 5 ms of simulated time and the final report), `~/robot_description` (latched URDF).
-  Every run is recorded as a rosbag2 MCAP bag under record.directory.
+  Every run is recorded as a rosbag2 MCAP bag under record.directory (by a recorder process).
 - `params`: parameter table, defaults (= config/headneck.yaml) and validation.
-- `conversions`, `markers`, `diagnostics`: message builders.
+- `conversions`, `markers`, `diagnostics`: message builders; `packing`: batch serialisation of
+  fixed-layout messages (rclpy's layout, numpy's speed).
 - `urdf`: `generate_urdf(model)`; `python -m headneck_ros.ros.urdf urdf/headneck.urdf`.
 - `replay`: `headneck replay BAG [--rate R] [--loop]`.
-- `demo`: `headneck demo`: node process + client, trigger a frontal impact, print the table.
+- `demo`: `headneck demo`: node process + client, trigger a frontal impact, print the table
+  (`--watch`: also measure over DDS how late the state messages arrive).
 """
