@@ -528,3 +528,43 @@ def test_a_t1_frame_command_is_applied_along_the_world_axes_with_its_couple(ros)
     np.testing.assert_allclose(applied, expected, atol=1e-6)
     assert np.abs(applied[:, 0]).max() == pytest.approx(5000.0)
     client.node.destroy_publisher(publisher)
+
+
+def _recorder_pid(node_pid):
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (entry / "cmdline").read_bytes()
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == node_pid and b"headneck_ros.recording.process" in cmdline:
+            return int(entry.name)
+    return None
+
+
+def test_a_recorder_that_dies_mid_run_stops_the_recording_not_the_run(ros):
+    client, process = ros["client"], ros["process"]
+    recorder = _recorder_pid(process.pid)
+    assert recorder is not None
+    assert client.set(sim__realtime_factor=0.01)[0].successful     # 10 ms -> 1 s of wall time
+    try:
+        client.clear()
+        future = client.trigger.call_async(Trigger.Request())
+        assert client.spin_until(lambda: client.received["head_accel"], 30.0)
+        os.kill(recorder, signal.SIGKILL)
+        assert client.spin_until(future.done, 60.0)
+        result = json.loads(future.result().message)
+        assert not future.result().success
+        assert result["complete"] and result["sim_time_s"] == pytest.approx(DURATION)
+        assert "recorder process is gone" in result["recording_error"]
+        assert client.spin_until(lambda: len(client.received["head_accel"]) >= N_KIN, 10.0)
+    finally:
+        assert client.set(sim__realtime_factor=0.0)[0].successful
+    # the next run starts a new recorder and its bag is complete
+    from headneck_ros.recording import BagReader
+    answer = client.call(client.trigger, Trigger.Request())
+    assert answer.success, answer.message
+    assert BagReader(json.loads(answer.message)["bag"]).is_complete
+    assert _recorder_pid(process.pid) not in (None, recorder)

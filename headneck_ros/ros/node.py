@@ -205,7 +205,7 @@ class HeadneckSimNode(Node):
         self._start_worker(load, "trigger", values, done, holder, impact)
         done.wait()
         result = holder["result"]
-        response.success = bool(result["complete"])
+        response.success = bool(result["complete"]) and not result.get("recording_error")
         response.message = json.dumps(result)
         return response
 
@@ -393,25 +393,26 @@ class HeadneckSimNode(Node):
             except Exception as exc:  # e.g. the context is already shut down: still close the bag
                 error = (error + "; " if error else "") + f"final metrics: {type(exc).__name__}: {exc}"
                 complete = False
-            if bag is not None:
+            if emitter.bag is not None:
                 try:
-                    bag.close(complete=complete, reason=error)
+                    emitter.bag.close(complete=complete, reason=error)
                 except Exception as exc:   # the recording failed (disk full, recorder gone)
-                    complete = False
-                    error = (error + "; " if error else "") + f"recording: {exc}"
+                    emitter.recording_error = f"{type(exc).__name__}: {exc}"
         bag_path = str(bag.directory) if bag is not None else None
         result = {
             "run_id": run_id, "kind": kind, "impact": impact, "complete": complete, "error": error,
             "sim_time_s": sim_time, "wall_time_s": time.monotonic() - wall0,
             "realtime_factor": factor, "max_lag_s": pacing[1], "markers_dropped": int(markers_dropped),
-            "bag": bag_path, "metrics": metrics,
+            "bag": bag_path, "recording_error": emitter.recording_error, "metrics": metrics,
             "messages": emitter.counts,
         }
         summary = (f"run {run_id} {'finished' if complete else 'ended: ' + str(error)} "
                    f"({sim_time * 1e3:.3f} ms simulated in {result['wall_time_s']:.2f} s"
                    + (f", at most {pacing[1] * 1e3:.1f} ms behind real time x {factor:g}" if pacing[1] is not None
                       else "") + ")")
-        if complete:  # rclpy fixes a logging call site's severity: one call per level
+        if emitter.recording_error:
+            summary += f"; recording failed: {emitter.recording_error}"
+        if complete and not emitter.recording_error:  # rclpy fixes a call site's severity: one per level
             log.info(summary)
         else:
             log.error(summary)
@@ -441,17 +442,31 @@ class HeadneckSimNode(Node):
 
 
 class _Emitter:
-    """Serialise once; publish the bytes and record the same bytes with log_time = stamp."""
+    """Serialise once; publish the bytes and record the same bytes with log_time = stamp.
+
+    If the recording fails mid-run (the recorder process died, the disk is full), the run goes
+    on unrecorded: `recording_error` says why, and the bag left behind is marked incomplete.
+    """
 
     def __init__(self, node: HeadneckSimNode, bag):
         self.node, self.bag = node, bag
         self.counts = {}
+        self.recording_error = None
+
+    def _record(self, write):
+        if self.bag is None:
+            return
+        try:
+            write(self.bag)
+        except Exception as exc:
+            self.recording_error = f"{type(exc).__name__}: {exc}"
+            self.bag = None
+            self.node.get_logger().error(f"recording stopped, the run goes on unrecorded: {self.recording_error}")
 
     def emit(self, topic: str, msg, stamp_ns: int):
         data = serialize_message(msg)
         self.node.pubs[topic].publish(data)
-        if self.bag is not None:
-            self.bag.write(self.node.topic_names[topic], stamp_ns, data)
+        self._record(lambda bag: bag.write(self.node.topic_names[topic], stamp_ns, data))
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
     def emit_packed(self, topic: str, packed):
@@ -459,14 +474,12 @@ class _Emitter:
         publish = self.node.pubs[topic].publish
         for data in packed.messages():
             publish(data)
-        if self.bag is not None:
-            self.bag.write_packed(self.node.topic_names[topic], packed)
+        self._record(lambda bag: bag.write_packed(self.node.topic_names[topic], packed))
         self.counts[topic] = self.counts.get(topic, 0) + len(packed)
 
     def flush(self):
         """Hand what was recorded since the last flush to the recorder process."""
-        if self.bag is not None:
-            self.bag.flush()
+        self._record(lambda bag: bag.flush())
 
     def emit_stamped(self, topic: str, msg):
         self.emit(topic, msg, conversions.stamp_ns(msg.header.stamp))
