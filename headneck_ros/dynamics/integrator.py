@@ -7,7 +7,14 @@ from . import step as kernel
 from .chain import joint_forces_from_body_wrenches
 from .step import REC_WIDTH, STATUS_GROUP, Workspace
 
-_NO_LOAD = (np.zeros(0), np.zeros((0, 6)), np.zeros(3), False)
+def _readonly(a):
+    a.flags.writeable = False
+    return a
+
+
+# read-only like an ImpactLoad's arrays: numba compiles one step per argument type, and a
+# writable "no load" would cost a second ~35 s compilation at the first impact
+_NO_LOAD = (_readonly(np.zeros(0)), _readonly(np.zeros((0, 6))), _readonly(np.zeros(3)), False)
 
 
 class SimulationError(RuntimeError):
