@@ -24,6 +24,7 @@
       max_rate: 30.0             # Hz of wall time, paced runs (0 = every publish period)
     record:
       enabled: true
+      full_rate: true            # ~/head_record: every step's head signals (exact bag reports)
       directory: bags             # relative to the working directory
     command:
       window: 0.2                # s of wall time without a new ~/impact_wrench sample

@@ -1,7 +1,10 @@
 """`headneck report BAG [--json PATH] [--plots DIR]`: injury metrics recomputed from a recording.
 
 ROS-free: the bag is read with headneck_ros.recording (CDR decoded from the embedded schemas).
-Signals used, all from the recorded topics of one `headneck_sim` run:
+Signals used, all from the recorded topics of one `headneck_sim` run. When the bag has
+`head_record` (std_msgs/Float64MultiArray, every integration step's head signals, the node's
+default), the report is computed from it and equals the live one. Otherwise, from the
+sampled topics:
 
 - `head_accel` (every sim.kinematics_period): head-CoM linear and angular acceleration, t1 frame;
 - `head_twist`: head angular velocity in the t1 frame, turned into the head's anatomical frame
@@ -82,11 +85,49 @@ def slerp(t_key: np.ndarray, q_key: np.ndarray, t: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+def record_signals(reader) -> dict | None:
+    """The signals of the recorded full-rate `head_record` blocks, or None if the bag has none."""
+    matches = [name for name, t in reader.topics().items()
+               if name.rsplit("/", 1)[-1] == "head_record" and t == "std_msgs/msg/Float64MultiArray"]
+    if len(matches) != 1:
+        return None
+    blocks, columns = [], None
+    for _, _, _, m in reader.decoded_messages(matches[0]):
+        dims = m.layout.dim
+        if len(dims) != 2 or len(m.data) != dims[0].size * dims[1].size:
+            raise BagReportError(f"{matches[0]}: a block is not steps x columns ({len(m.data)} values)")
+        names = dims[1].label.split(",")
+        if columns is not None and names != columns:
+            raise BagReportError(f"{matches[0]}: the columns change between blocks")
+        columns = names
+        blocks.append(np.asarray(m.data, float).reshape(dims[0].size, dims[1].size))
+    if not blocks:
+        return None
+    rec = np.concatenate(blocks)
+
+    def cols(*names):
+        try:
+            return rec[:, [columns.index(n) for n in names]]
+        except ValueError as exc:
+            raise BagReportError(f"{matches[0]}: missing column ({exc})") from None
+    xyz = lambda q: cols(f"{q}_x", f"{q}_y", f"{q}_z")   # noqa: E731
+    t = rec[:, columns.index("t")] if "t" in columns else None
+    if t is None or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise BagReportError(f"{matches[0]}: the step times are missing or not increasing")
+    phi = cols(*(f"phi_y_{b}" for b in ("C7", "C6", "C5", "C4", "C3", "C2", "C1", "C0")))
+    return {"t": t, "head_accel": xyz("accel"), "head_alpha": xyz("alpha"), "head_omega_world": xyz("omega"),
+            "head_omega_head": xyz("omega_head"), "flexion": phi - phi[0], "source": "head_record",
+            "complete": reader.is_complete, "reason": reader.reason}
+
+
 def bag_signals(path) -> dict:
     """The recorded head/neck signals of a run as arrays (see the module docstring)."""
     from headneck_ros.recording import BagReader
 
     reader = path if hasattr(path, "decoded_messages") else BagReader(path)
+    full_rate = record_signals(reader)
+    if full_rate is not None:
+        return full_rate
     accel_topic = _topic(reader, "head_accel", "geometry_msgs/msg/AccelStamped")
     twist_topic = _topic(reader, "head_twist", "geometry_msgs/msg/TwistStamped")
     pose_topic = _topic(reader, "vertebra_poses", "geometry_msgs/msg/PoseArray")
@@ -138,7 +179,7 @@ def bag_signals(path) -> dict:
     flexion = np.stack([np.interp(t, tj, flex_raw[:, k] - flex_raw[0, k]) for k in range(8)], axis=1)
     return {"t": t, "head_accel": np.array(acc, float), "head_alpha": np.array(alpha, float),
             "head_omega_world": omega_world, "head_omega_head": omega_head, "flexion": flexion,
-            "complete": reader.is_complete, "reason": reader.reason}
+            "source": accel_topic, "complete": reader.is_complete, "reason": reader.reason}
 
 
 def report_from_bag(path, cfc_accel: float | None = None, cfc_omega: float | None = None):
@@ -171,7 +212,8 @@ def main(argv=None) -> int:
     except (BagError, BagReportError, ValueError) as exc:
         print(f"headneck report: {exc}", file=sys.stderr)
         return 2
-    print(format_report_table(report, title=f"Injury criteria (recomputed from {args.bag})"), end="")
+    print(format_report_table(report, title=f"Injury criteria (recomputed from {args.bag}, "
+                                            f"{signals['source'].rsplit('/', 1)[-1]})"), end="")
     if not signals["complete"]:
         print(f"warning: the recording is marked incomplete: {signals['reason']}")
     if args.json:

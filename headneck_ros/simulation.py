@@ -150,6 +150,7 @@ class Chunk:
     force: np.ndarray
     torque: np.ndarray
     snapshot: Snapshot
+    record: np.ndarray = None      # every step of the chunk (columns dynamics.step.REC_COLUMNS)
 
 
 class Simulator:
@@ -279,9 +280,11 @@ class Run:
         rows = [rec[(tick0 + stride * np.arange(rec.shape[0])) % self.decimation == 0]
                 for rec, tick0, stride in segments]
         rows = np.concatenate(rows) if rows else np.empty((0, kernel.REC_WIDTH))
+        every = np.concatenate([rec for rec, _, _ in segments]) if segments else np.empty((0, kernel.REC_WIDTH))
         return Chunk(rows[:, kernel.REC_T].copy(), rows[:, kernel.REC_ACC].copy(), rows[:, kernel.REC_ALPHA].copy(),
                      rows[:, kernel.REC_VEL].copy(), rows[:, kernel.REC_OMEGA].copy(),
-                     rows[:, kernel.REC_FORCE].copy(), rows[:, kernel.REC_TORQUE].copy(), self.snapshot())
+                     rows[:, kernel.REC_FORCE].copy(), rows[:, kernel.REC_TORQUE].copy(), self.snapshot(),
+                     every)
 
     def record(self) -> np.ndarray:
         """The full-rate record so far (one row per step, columns as in dynamics.step.REC_*;

@@ -25,7 +25,7 @@ from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
@@ -45,7 +45,7 @@ N_STATE = int(round(DURATION / PUB)) + 1      # + the initial posture at t = 0
 TOPICS = {
     "head_accel": AccelStamped, "head_twist": TwistStamped, "applied_wrench": WrenchStamped,
     "vertebra_poses": PoseArray, "joint_states": JointState, "markers": MarkerArray,
-    "injury_metrics": DiagnosticArray,
+    "injury_metrics": DiagnosticArray, "head_record": Float64MultiArray,
 }
 STARTUP_TIMEOUT = 180.0
 
@@ -182,7 +182,8 @@ def trigger_run(ros):
         assert response.success, response.message
         result = json.loads(response.message)
         counts = {"head_accel": N_KIN, "head_twist": N_KIN, "applied_wrench": N_KIN,
-                  "vertebra_poses": N_STATE, "joint_states": N_STATE, "markers": N_STATE}
+                  "vertebra_poses": N_STATE, "joint_states": N_STATE, "markers": N_STATE,
+                  "head_record": N_STATE - 1}
         client.spin_until(lambda: all(len(client.received[t]) >= n for t, n in counts.items())
                           and client.final_metrics(), 20.0)
         ros["runs"]["trigger"] = (result, {t: list(m) for t, m in client.received.items()})
@@ -197,6 +198,15 @@ def test_trigger_streams_every_topic_and_answers_with_the_published_metrics(ros)
         assert len(received[topic]) == N_KIN, topic
     for topic in ("vertebra_poses", "joint_states", "markers"):
         assert len(received[topic]) == N_STATE, topic
+    # every integration step, in blocks of one publish period: 5 µs steps through the pulse and
+    # up to the first 0.1 ms boundary after it (0.8 ms), 20 µs after
+    blocks = [np.asarray(m.data).reshape(m.layout.dim[0].size, m.layout.dim[1].size)
+              for m in received["head_record"]]
+    steps_t = np.concatenate([b[:, 0] for b in blocks])
+    assert received["head_record"][0].layout.dim[1].label.split(",")[:2] == ["t", "accel_x"]
+    assert len(blocks) == N_STATE - 1 and steps_t[0] == 0.0
+    np.testing.assert_allclose(np.diff(steps_t), np.where(steps_t[:-1] < 0.8e-3 - 1e-9, 5e-6, 2e-5), atol=1e-12)
+    assert steps_t[-1] == pytest.approx(DURATION - 2e-5)
     # interim running maxima (the first at 5 ms of simulated time), then the final report
     assert len(received["injury_metrics"]) == 2
     assert [metrics_from_array(m)["hic15"]["final"] for m in received["injury_metrics"]] == ["false", "true"]
@@ -290,15 +300,34 @@ def test_bag_matches_the_published_messages_and_report_recomputes_the_metrics(ro
     assert [s.name for s in recorded["injury_metrics"][-1][1].status] == \
         [s.name for s in received["injury_metrics"][-1].status]
 
-    # recomputed from the recorded 10 kHz head_accel stream, HIC15 is lower than the full-rate
-    # (every step) value of the response by the sampling: 1.7 % measured at 10 kHz
+    # recomputed from the recorded head_record blocks (every step): the live numbers
     report = report_from_bag(bag)
-    assert report.hic15 == pytest.approx(result["metrics"]["hic15"], rel=0.03)
-    assert report.hic15 < result["metrics"]["hic15"]
-    assert report.bric == pytest.approx(result["metrics"]["bric"], rel=0.01)
+    assert report.hic15 == pytest.approx(result["metrics"]["hic15"], rel=1e-12)
+    assert report.bric == pytest.approx(result["metrics"]["bric"], rel=1e-12)
+    assert report.n_samples == sum(m.layout.dim[0].size for m in received["head_record"])
+    # from the 10 kHz head_accel stream alone, HIC15 comes out lower by the sampling (1.7 %)
+    from headneck_ros import bag_report
+    from headneck_ros.recording import BagReader
+    reader = BagReader(bag)
+    sampled = bag_report._report(bag_report.bag_signals(_without_head_record(reader)))
+    assert sampled.hic15 == pytest.approx(result["metrics"]["hic15"], rel=0.03)
+    assert sampled.hic15 < result["metrics"]["hic15"]
     out = tmp_path / "report.json"
     assert report_main([str(bag), "--json", str(out)]) == 0
     assert json.loads(out.read_text())["hic15"] == pytest.approx(report.hic15)
+
+
+class _without_head_record:
+    """A BagReader view that hides the head_record topic (the fallback path of bag_report)."""
+
+    def __init__(self, reader):
+        self._reader = reader
+
+    def __getattr__(self, name):
+        return getattr(self._reader, name)
+
+    def topics(self):
+        return {n: t for n, t in self._reader.topics().items() if not n.endswith("/head_record")}
 
 
 def test_replay_reproduces_the_recorded_messages_in_order(ros):

@@ -44,6 +44,9 @@ REC_FORCE = slice(16, 19)    # applied impact force, world
 REC_TORQUE = slice(19, 22)   # applied impact couple, world
 REC_FLEX = slice(22, 30)     # phi_y of each joint (C7..C0)
 REC_WIDTH = 30
+REC_COLUMNS = ("t", *(f"{q}_{a}" for q in ("accel", "alpha", "velocity", "omega", "omega_head", "force",
+                                          "torque") for a in "xyz"),
+               *(f"phi_y_{b}" for b in ("C7", "C6", "C5", "C4", "C3", "C2", "C1", "C0")))
 
 # Status codes of evaluate/integrate (group that produced a non-finite or runaway value).
 OK, BAD_DISCS, BAD_LIGAMENTS, BAD_MUSCLES, BAD_CONTACTS, BAD_LOAD, BAD_DYNAMICS, RUNAWAY = range(8)

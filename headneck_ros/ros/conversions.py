@@ -5,6 +5,7 @@ Stamps are simulation time on the wall clock: run start (ns) + simulated time, f
 from __future__ import annotations
 
 import math
+from array import array
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,6 +120,27 @@ class StreamEncoder:
             parts = [layout.pack_batch(stamps, np.hstack(pair)) for layout, pair in
                      zip((self.head_accel, self.head_twist, self.applied_wrench), columns)]
         return dict(zip(("head_accel", "head_twist", "applied_wrench"), parts))
+
+    @staticmethod
+    def head_record(chunk, start_ns: int):
+        """~/head_record of a chunk: every integration step's head signals (packing.Packed of
+        one std_msgs/Float64MultiArray, stamped at the chunk's end): dim 0 = the steps, dim 1 =
+        the columns, labelled with their comma-separated names (dynamics.step.REC_COLUMNS)."""
+        from rclpy.serialization import serialize_message
+        from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+        from ..dynamics.step import REC_COLUMNS
+        from .packing import Packed
+        rows = np.ascontiguousarray(chunk.record, float)
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label="step", size=rows.shape[0], stride=rows.size),
+                          MultiArrayDimension(label=",".join(REC_COLUMNS), size=rows.shape[1],
+                                              stride=rows.shape[1])]
+        data = array("d")
+        data.frombytes(rows.tobytes())
+        msg.data = data
+        blob = serialize_message(msg)
+        return Packed(stamps_ns(start_ns, [chunk.snapshot.t]), blob, len(blob))
 
     def state(self, snapshot, start_ns: int) -> dict:
         """{topic: packing.Packed} of one snapshot: vertebra_poses and joint_states."""

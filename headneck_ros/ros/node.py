@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -51,6 +51,7 @@ _TYPES = {  # topic -> (message class, ROS type name)
     "joint_states": (JointState, "sensor_msgs/msg/JointState"),
     "markers": (MarkerArray, "visualization_msgs/msg/MarkerArray"),
     "injury_metrics": (DiagnosticArray, "diagnostic_msgs/msg/DiagnosticArray"),
+    "head_record": (Float64MultiArray, "std_msgs/msg/Float64MultiArray"),
     "robot_description": (String, "std_msgs/msg/String"),
 }
 
@@ -60,7 +61,7 @@ def _qos(topic: str) -> QoSProfile:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    depth = {"markers": 50, "injury_metrics": 100}.get(topic, STREAM_DEPTH)
+    depth = {"markers": 50, "injury_metrics": 100, "head_record": 500}.get(topic, STREAM_DEPTH)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
@@ -331,6 +332,7 @@ class HeadneckSimNode(Node):
         duration = float(values["sim.duration"])
         factor = float(values["sim.realtime_factor"])
         max_rate = float(values["markers.max_rate"])
+        full_rate = bool(values["record.full_rate"])
         bag = self._open_bag(run_id, impact) if values["record.enabled"] else None
         log.info(f"run {run_id}: {kind}, {duration * 1e3:.3f} ms simulated"
                  + (f", bag {bag.directory}" if bag else ""))
@@ -363,6 +365,8 @@ class HeadneckSimNode(Node):
                     raise RunAborted("interrupted (signal or shutdown)")
                 for topic, packed in self.encoder.kinematics(item.chunk, start_ns).items():
                     emitter.emit_packed(topic, packed)
+                if full_rate:
+                    emitter.emit_packed("head_record", self.encoder.head_record(item.chunk, start_ns))
                 # a paced run that is late drops marker frames (visualisation only), never the
                 # physics topics
                 markers = item.markers and (item.last or not stream.behind(item))

@@ -66,6 +66,9 @@ PARAMETERS = (
               "(0 = at every sim.publish_period); unpaced runs publish them every publish period",
               0.0, 1000.0),
     ParamSpec("record.enabled", "bool", True, "record every run as a rosbag2 MCAP bag"),
+    ParamSpec("record.full_rate", "bool", True,
+              "also publish (and so record) ~/head_record: every integration step's head signals, "
+              "one Float64MultiArray per publish period, so that reports from a bag equal the live ones"),
     ParamSpec("record.directory", "string", "bags",
               "directory in which run bags are created (relative to the working directory)"),
     ParamSpec("command.window", "double", 0.2,
