@@ -115,7 +115,7 @@ def record_signals(reader) -> dict | None:
     if t is None or t.size < 2 or np.any(np.diff(t) <= 0):
         raise BagReportError(f"{matches[0]}: the step times are missing or not increasing")
     phi = cols(*(f"phi_y_{b}" for b in ("C7", "C6", "C5", "C4", "C3", "C2", "C1", "C0")))
-    return {"t": t, "head_accel": xyz("accel"), "head_alpha": xyz("alpha"), "head_omega_world": xyz("omega"),
+    return {"t": t, "head_accel": xyz("accel"), "head_alpha": xyz("alpha"),
             "head_omega_head": xyz("omega_head"), "flexion": phi - phi[0], "source": "head_record",
             "complete": reader.is_complete, "reason": reader.reason}
 

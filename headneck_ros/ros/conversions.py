@@ -28,6 +28,18 @@ def stamp_ns(value: Time) -> int:
     return value.sec * 1_000_000_000 + value.nanosec
 
 
+def _head_record_columns():
+    from ..dynamics.step import REC_COLUMNS
+    names = ("t", *(f"{q}_{a}" for q in ("accel", "alpha", "omega_head") for a in "xyz"),
+             *(c for c in REC_COLUMNS if c.startswith("phi_y_")))
+    return names, np.array([REC_COLUMNS.index(n) for n in names])
+
+
+# what the injury criteria need, every step: time, head CoM acceleration (world), angular
+# acceleration (world), angular velocity (head axes), the eight flexion angles
+HEAD_RECORD_COLUMNS, _HEAD_RECORD_INDEX = _head_record_columns()
+
+
 def stamps_ns(start_ns: int, t) -> np.ndarray:
     """stamp_ns of every simulated time in t (rounded like `stamp`)."""
     return int(start_ns) + np.round(np.asarray(t, float) * 1e9).astype(np.int64)
@@ -123,18 +135,17 @@ class StreamEncoder:
 
     @staticmethod
     def head_record(chunk, start_ns: int):
-        """~/head_record of a chunk: every integration step's head signals (packing.Packed of
-        one std_msgs/Float64MultiArray, stamped at the chunk's end): dim 0 = the steps, dim 1 =
-        the columns, labelled with their comma-separated names (dynamics.step.REC_COLUMNS)."""
+        """~/head_record of a chunk: every integration step's head signals that the injury
+        criteria use (packing.Packed of one std_msgs/Float64MultiArray, stamped at the chunk's
+        end): dim 0 = the steps, dim 1 = the columns HEAD_RECORD_COLUMNS, named in its label."""
         from rclpy.serialization import serialize_message
         from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-        from ..dynamics.step import REC_COLUMNS
         from .packing import Packed
-        rows = np.ascontiguousarray(chunk.record, float)
+        rows = np.ascontiguousarray(np.asarray(chunk.record, float)[:, _HEAD_RECORD_INDEX])
         msg = Float64MultiArray()
         msg.layout.dim = [MultiArrayDimension(label="step", size=rows.shape[0], stride=rows.size),
-                          MultiArrayDimension(label=",".join(REC_COLUMNS), size=rows.shape[1],
+                          MultiArrayDimension(label=",".join(HEAD_RECORD_COLUMNS), size=rows.shape[1],
                                               stride=rows.shape[1])]
         data = array("d")
         data.frombytes(rows.tobytes())
