@@ -94,6 +94,7 @@ def test_a_start_delay_shifts_every_deadline_and_lets_the_producer_run_ahead(sim
 def test_behind_means_later_than_the_tolerance(simulator):
     run = simulator.start(scenario_load("frontal"), kinematics_period=1e-4)
     stream = ChunkStream(run, 3e-3, 1e-3, realtime_factor=1.0, late_tolerance=0.05)
+    stream.start(0.2)              # the chunks are ready long before the first is due
     verdicts = []
     for item in stream:
         verdicts.append(stream.behind(item))
